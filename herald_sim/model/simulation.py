@@ -1,0 +1,226 @@
+"""Scenario definition and the fixed-step simulator with ingress latch and capsize stop.
+
+Per step (MODEL.md §7): update the ingress latch, apply the inputs, integrate with
+RK4 or the (1,1) Pade step, and stop when |phi| crosses the stop angle, with the
+state interpolated linearly to the crossing.
+"""
+
+from dataclasses import dataclass, field
+import math
+from typing import Optional, Tuple
+
+from herald_sim.model.dynamics import (
+    Current, Inputs, Loads, PHI, ShipDynamics, U, V)
+from herald_sim.model.integrators import INTEGRATORS, pade_step, rk4_step
+from herald_sim.model.particulars import ModelConfig
+
+# Per-state floors of the finite-difference steps of the Pade Jacobian.
+JACOBIAN_SCALE = (1.0, 0.1, 1e-3, 1e-3, 1e-3, 1e-2, 1.0, 1.0, 1e3, 1e-3)
+
+
+@dataclass(frozen=True)
+class InitialState:
+    """Initial conditions (MODEL.md §4.2); u = V cos(beta), v = -V sin(beta)."""
+
+    speed_m_s: float
+    drift_rad: float = 0.0
+    """Drift angle beta = atan2(-v, u), > 0 with the velocity to port of the heading."""
+    heel_rad: float = 0.0
+    roll_rate_rad_s: float = 0.0
+    yaw_rate_rad_s: float = 0.0
+    heading_rad: float = 0.0
+    north_m: float = 0.0
+    east_m: float = 0.0
+    water_kg: float = 0.0
+    rudder_rad: float = 0.0
+
+    def vector(self) -> list:
+        """Return the state vector of ``dynamics.STATE_NAMES``."""
+        return [self.speed_m_s * math.cos(self.drift_rad),
+                -self.speed_m_s * math.sin(self.drift_rad),
+                self.yaw_rate_rad_s, self.heel_rad, self.roll_rate_rad_s, self.heading_rad,
+                self.north_m, self.east_m, self.water_kg, self.rudder_rad]
+
+
+@dataclass(frozen=True)
+class IngressPhase:
+    """Constant-rate flooding of G deck through the bow doors (MODEL.md §4.1).
+
+    It starts at ``start_s`` and stops for good at the first step where the speed
+    is below ``stop_speed_fraction`` times the speed at its start (Hua: 'until the
+    ship speed was down to 90 percent of the speed when the capsize started'), or
+    once ``duration_s`` has elapsed (Run 1).  None disables a criterion.
+    """
+
+    rate_kg_s: float
+    start_s: float = 0.0
+    duration_s: Optional[float] = None
+    stop_speed_fraction: Optional[float] = 0.9
+
+
+@dataclass(frozen=True)
+class Command:
+    """A timeline entry: set the rudder command and/or the throttle at ``time_s``."""
+
+    time_s: float
+    rudder_rad: Optional[float] = None
+    """Commanded rudder angle, starboard helm > 0 (model convention)."""
+    throttle: Optional[float] = None
+    label: str = ''
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A complete run: model configuration, initial state, flooding and timeline."""
+
+    name: str
+    config: ModelConfig
+    initial: InitialState
+    ingress: Tuple[IngressPhase, ...] = ()
+    throttle: Optional[float] = None
+    """Initial throttle; None holds the initial speed, (V0 / V_service)^2 = eq. (6)."""
+    t_end_s: float = 60.0
+    stop_heel_rad: float = math.radians(50.0)
+    freeze_turning: bool = False
+    """Run 1: turning not considered, u, v, r held (roll equation only)."""
+    track_current: bool = False
+    """Add the current V0 sin(beta0) to the ground track only (MODEL.md §4.3)."""
+    timeline: Tuple[Command, ...] = ()
+    description: str = ''
+    notes: Tuple[str, ...] = field(default=())
+
+    def initial_throttle(self) -> float:
+        """Return the throttle at t = 0."""
+        if self.throttle is not None:
+            return self.throttle
+        return (self.initial.speed_m_s / self.config.ship.service_speed_m_s) ** 2
+
+    def current(self) -> Current:
+        """Return the track-only current: V0 sin(beta0) to starboard of psi0."""
+        if not self.track_current:
+            return Current()
+        init = self.initial
+        drift_speed = init.speed_m_s * math.sin(init.drift_rad)
+        return Current(-drift_speed * math.sin(init.heading_rad),
+                       drift_speed * math.cos(init.heading_rad))
+
+
+class Simulator:
+    """Stateful fixed-step simulation of one scenario.
+
+    Commands (``set_rudder_command``, ``set_throttle``) take effect from the next
+    step.  After capsize (|phi| >= stop angle) ``step`` does nothing and the state
+    stays at the interpolated crossing.
+    """
+
+    def __init__(self, scenario: Scenario, dt_s: float = 0.05, integrator: str = 'rk4') -> None:
+        if integrator not in INTEGRATORS:
+            raise ValueError(f'integrator {integrator!r}: expected one of {INTEGRATORS}')
+        if not (math.isfinite(dt_s) and 0.0 < dt_s <= 0.5):
+            raise ValueError(f'dt_s = {dt_s!r}: expected a step in (0, 0.5] s')
+        self.scenario = scenario
+        self.dt_s = dt_s
+        self.integrator = integrator
+        self.dynamics = ShipDynamics(scenario.config, scenario.freeze_turning,
+                                     scenario.current())
+        self.reset()
+
+    def reset(self) -> None:
+        """Return to the scenario's initial state."""
+        self.state = self.scenario.initial.vector()
+        self.steps = 0
+        self.time_s = 0.0
+        self.capsized = False
+        self.capsize_time_s: Optional[float] = None
+        self.ingress_stop_s: Optional[float] = None
+        self.inputs = Inputs(self.scenario.initial.rudder_rad, self.scenario.initial_throttle(),
+                             0.0)
+        self._phase_index = -1
+        self._phase_reference_speed = 0.0
+        self._ingress_on = False
+        self._update_ingress()
+
+    def set_rudder_command(self, rudder_rad: float) -> None:
+        """Command the rudder angle (rad, starboard helm > 0); saturated at the limit."""
+        self.inputs = self.inputs._replace(rudder_cmd_rad=_finite('rudder command', rudder_rad))
+
+    def set_throttle(self, throttle: float) -> None:
+        """Set the throttle, clamped to [-1, 1] (fraction of the 22 kn thrust)."""
+        value = _finite('throttle', throttle)
+        self.inputs = self.inputs._replace(throttle=max(-1.0, min(1.0, value)))
+
+    @property
+    def ingress_active(self) -> bool:
+        """Whether water is flowing onto G deck now."""
+        return self._ingress_on
+
+    def speed_m_s(self) -> float:
+        """Return the speed through the water V = sqrt(u^2 + v^2)."""
+        return math.hypot(self.state[U], self.state[V])
+
+    def loads(self) -> Loads:
+        """Return the force and roll-moment breakdown at the current state."""
+        return self.dynamics.loads(self.state, self.inputs)
+
+    def _latch_speed(self) -> float:
+        if self.scenario.config.options.ingress_latch_speed == 'u':
+            return self.state[U]
+        return self.speed_m_s()
+
+    def _update_ingress(self) -> None:
+        """Start due phases and latch the running one off (checked once per step)."""
+        phases = self.scenario.ingress
+        t = self.time_s + 1e-9
+        while self._phase_index + 1 < len(phases) and phases[self._phase_index + 1].start_s <= t:
+            self._phase_index += 1
+            self._ingress_on = phases[self._phase_index].rate_kg_s > 0.0
+            self._phase_reference_speed = self._latch_speed()
+        if self._ingress_on:
+            phase = phases[self._phase_index]
+            expired = phase.duration_s is not None and t >= phase.start_s + phase.duration_s
+            slowed = (phase.stop_speed_fraction is not None and self._latch_speed()
+                      < phase.stop_speed_fraction * self._phase_reference_speed)
+            if expired or slowed:
+                self._ingress_on = False
+                self.ingress_stop_s = self.time_s
+        rate = phases[self._phase_index].rate_kg_s if self._ingress_on else 0.0
+        self.inputs = self.inputs._replace(ingress_kg_s=rate)
+
+    def step(self) -> bool:
+        """Advance one step of dt_s; return False once capsized (nothing done)."""
+        if self.capsized:
+            return False
+        self._update_ingress()
+        inputs = self.inputs
+
+        def rhs(y):
+            return self.dynamics.derivatives(y, inputs)
+
+        old = self.state
+        if self.integrator == 'rk4':
+            new = rk4_step(rhs, old, self.dt_s)
+        else:
+            new = pade_step(rhs, old, self.dt_s, JACOBIAN_SCALE)
+        self.steps += 1
+        new_time = self.steps * self.dt_s
+        stop = self.scenario.stop_heel_rad
+        if abs(new[PHI]) >= stop:
+            fraction = (stop - abs(old[PHI])) / (abs(new[PHI]) - abs(old[PHI]))
+            new = [a + fraction * (b - a) for a, b in zip(old, new)]
+            new_time = self.time_s + fraction * self.dt_s
+            self.capsized = True
+            self.capsize_time_s = new_time
+        self.state = new
+        self.time_s = new_time
+        return True
+
+    def finished(self) -> bool:
+        """Whether the scenario is over: capsized or past its end time."""
+        return self.capsized or self.time_s >= self.scenario.t_end_s - 1e-9
+
+
+def _finite(what: str, value: float) -> float:
+    value = float(value)
+    if not math.isfinite(value):
+        raise ValueError(f'{what} must be finite, got {value!r}')
+    return value
