@@ -1,0 +1,51 @@
+import os
+
+from setuptools import find_packages, setup
+
+package_name = 'herald_sim'
+here = os.path.dirname(os.path.abspath(__file__))
+
+
+def config_data_files():
+    """Install every file under config/ into share/<pkg>/config/, keeping subfolders."""
+    data_files = []
+    config_root = os.path.join(here, 'config')
+    for dirpath, dirnames, filenames in os.walk(config_root):
+        dirnames[:] = sorted(
+            d for d in dirnames if not d.startswith('.') and d != '__pycache__')
+        files = sorted(
+            os.path.relpath(os.path.join(dirpath, f), here)
+            for f in filenames
+            if not f.startswith('.') and not f.endswith(('~', '.pyc')))
+        if files:
+            rel_dir = os.path.relpath(dirpath, here)
+            data_files.append((os.path.join('share', package_name, rel_dir), files))
+    return data_files
+
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages',
+            ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+    ] + config_data_files(),
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='Herald sim maintainers',
+    maintainer_email='herald-sim@example.com',
+    description='Simulation of the capsize of the ro-ro ferry Herald of Free '
+                'Enterprise (Zeebrugge, 6 March 1987) with ROS 2 nodes.',
+    license='Apache-2.0',
+    extras_require={'test': ['pytest']},
+    entry_points={
+        'console_scripts': [
+            'sim_node = herald_sim.ros.sim_node:main',
+            'scenario_player = herald_sim.ros.scenario_player:main',
+            'recorder = herald_sim.ros.recorder:main',
+            'herald-sim = herald_sim.cli:main',
+        ],
+    },
+)
