@@ -1,4 +1,5 @@
-"""Offline command-line runner ``herald-sim`` (also ``python -m herald_sim``); no ROS needed.
+"""
+Offline command-line runner ``herald-sim`` (also ``python -m herald_sim``); no ROS needed.
 
     herald-sim run SCENARIO [--out DIR] [--dt S] [--integrator rk4|pade] [--set K=V ...]
     herald-sim runs [--out DIR] [--dt S] [--integrator rk4|pade] [--set K=V ...]
@@ -12,14 +13,13 @@ from pathlib import Path
 import sys
 from typing import List, Optional, Sequence
 
-import numpy as np
-
 from herald_sim.config import ConfigError, load_scenario
 from herald_sim.model.dynamics import Inputs, Loads, STATE_NAMES, STATE_UNITS
 from herald_sim.model.integrators import INTEGRATORS
 from herald_sim.model.trajectory import run, summary, Trajectory
 from herald_sim.model.units import KNOT_M_S, TONNE_KG
 from herald_sim.paper import PAPER_FINAL, REFERENCE_FINAL
+import numpy as np
 
 PAPER_RUNS = tuple(f'run{i:02d}' for i in range(1, 13))
 
@@ -31,7 +31,8 @@ def trajectory_columns(traj: Trajectory) -> dict:
         columns[f'{name}_{unit.replace("/", "_per_")}'] = traj.states[:, i]
     columns['speed_kn'] = traj.speed_m_s / KNOT_M_S
     columns['drift_deg'] = np.degrees(traj.drift_rad)
-    columns['turned_deg'] = np.degrees(traj.column('psi') - traj.states[0, STATE_NAMES.index('psi')])
+    heading = traj.column('psi')
+    columns['turned_deg'] = np.degrees(heading - heading[0])
     columns['heel_to_port_deg'] = -np.degrees(traj.column('phi'))
     columns['water_t'] = traj.column('m_w') / TONNE_KG
     for name in Inputs._fields:
@@ -121,7 +122,7 @@ def _run_one(args, name: str) -> dict:
 
 def build_parser() -> argparse.ArgumentParser:
     """Return the argument parser of ``herald-sim``."""
-    parser = argparse.ArgumentParser(prog='herald-sim', description=__doc__.split('\n')[0])
+    parser = argparse.ArgumentParser(prog='herald-sim', description=__doc__.strip().split('\n')[0])
     sub = parser.add_subparsers(dest='command', required=True)
     one = sub.add_parser('run', help='run one scenario offline')
     one.add_argument('scenario', help='scenario name (run02) or path to a YAML file')

@@ -1,4 +1,5 @@
-"""Load and validate the model file (``herald.yaml``) and scenario files.
+"""
+Load and validate the model file (``herald.yaml``) and scenario files.
 
 Files use the paper's units, named by suffix; the loader converts them to the model's
 SI fields by one rule (``_t`` -> ``_kg``, ``_t_s`` -> ``_kg_s``, ``_kn`` -> ``_m_s``,
@@ -12,14 +13,13 @@ import math
 from pathlib import Path
 from typing import Any, Dict, Iterable, Optional, Tuple
 
-import yaml
-
 from herald_sim.model.particulars import (
     GZ_CURVES, HEEL_COUPLINGS, HullDerivatives, ModelConfig, ModelOptions, RudderParticulars,
-    SPEED_MEASURES, ShipParticulars, TURNING_FORCES, WATER_FORMULAS)
+    ShipParticulars, SPEED_MEASURES, TURNING_FORCES, WATER_FORMULAS)
 from herald_sim.model.simulation import Command, IngressPhase, InitialState, Scenario
 from herald_sim.model.units import KNOT_M_S, TONNE_KG
 from herald_sim.resources import config_dir, scenario_path
+import yaml
 
 # Edge suffix -> (SI suffix, factor edge -> SI); longest suffix first.
 UNIT_SUFFIXES = (
@@ -246,7 +246,8 @@ def _list(source: str, key: str, value: Any) -> list:
 
 
 def apply_overrides(source: str, data: dict, assignments: Iterable[str]) -> dict:
-    """Apply ``KEY=VALUE`` overrides (``--set``) to a raw scenario mapping.
+    """
+    Apply ``KEY=VALUE`` overrides (``--set``) to a raw scenario mapping.
 
     KEY is a scenario key (``t_end_s``), ``initial.X``, or a model key
     ``ship.X`` / ``hull.X`` / ``rudder.X`` / ``options.X``; VALUE is YAML.

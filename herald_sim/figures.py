@@ -1,4 +1,5 @@
-"""Figures of one run drawn like Hua's (1996) result figures.
+"""
+Figures of one run drawn like Hua's (1996) result figures.
 
 Panel A: heel, turning rate, speed and water on deck against time, and the track.
 Panel B: the heeling moments of water, turning and the resultant (water + turning
@@ -9,13 +10,10 @@ as magnitudes in HOFE's sense (heel to port, turn to starboard positive).
 from pathlib import Path
 from typing import List, Sequence
 
-import matplotlib
-matplotlib.use('Agg')
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from herald_sim.model.units import KNOT_M_S, TONNE_KG  # noqa: E402
-from herald_sim.series import RunSeries  # noqa: E402
+from herald_sim.model.units import KNOT_M_S, TONNE_KG
+from herald_sim.series import RunSeries
+from matplotlib.figure import Figure
+import numpy as np
 
 PANEL_TITLES = ('Heel', "Heeling moments as equivalent heel K'", 'Turning rate',
                 'Speed', 'Water on G deck', 'Track')
@@ -24,7 +22,8 @@ PANEL_TITLES = ('Heel', "Heeling moments as equivalent heel K'", 'Turning rate',
 def draw_run_figure(series: RunSeries, path: Path,
                     formats: Sequence[str] = ('png',)) -> List[Path]:
     """Draw the run's figure and save it as ``path`` with each suffix; return the files."""
-    fig, axes = plt.subplots(3, 2, figsize=(11, 11), constrained_layout=True)
+    fig = Figure(figsize=(11, 11), layout='constrained')
+    axes = fig.subplots(3, 2)
     ax_heel, ax_moment, ax_rate, ax_speed, ax_water, ax_track = axes.ravel()
     t = series.time_s
     heel_deg = -np.degrees(series.heel_rad)
@@ -63,5 +62,4 @@ def draw_run_figure(series: RunSeries, path: Path,
         out = Path(path).with_suffix('.' + fmt)
         fig.savefig(out, dpi=110)
         written.append(out)
-    plt.close(fig)
     return written

@@ -1,4 +1,5 @@
-"""Published figures to compare against: Hua's printed final states and MODEL.md §9.
+"""
+Published figures to compare against: Hua's printed final states and MODEL.md §9.
 
 Only Runs 1, 2 and 4 are given in the project material (MODEL.md §6.2); the paper's
 figures for the other runs are deliberately withheld as an independent check.

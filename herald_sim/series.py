@@ -1,4 +1,5 @@
-"""Time series of one run in a form both the offline runner and a bag reader can fill.
+"""
+Time series of one run in a form both the offline runner and a bag reader can fill.
 
 Figures and reports draw from a ``RunSeries``, so a figure from a bag and one from
 an offline run come from the same code.  SI units, model sign conventions
@@ -7,9 +8,8 @@ an offline run come from the same code.  SI units, model sign conventions
 
 from dataclasses import dataclass
 
-import numpy as np
-
 from herald_sim.model.trajectory import Trajectory
+import numpy as np
 
 
 @dataclass

@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Benchmark the physics core; print one JSON object.
+"""
+Benchmark the physics core; print one JSON object.
 
 1. RK4 steps per second of the full right-hand side with water on deck (Run 2 state
    at t = 20 s, ingress on), timed over many steps.
@@ -15,12 +16,11 @@ import json
 import math
 import time
 
-from scipy.integrate import solve_ivp
-
 from herald_sim.config import load_scenario
 from herald_sim.model.dynamics import PHI, U, V
 from herald_sim.model.integrators import rk4_step
 from herald_sim.model.simulation import Simulator
+from scipy.integrate import solve_ivp
 
 T_COMPARE_S = 38.0
 DT_S = 0.05
@@ -59,7 +59,8 @@ def rk4_steps_per_s(scenario) -> float:
 
 
 def ours(scenario) -> tuple:
-    """Integrate with the simulator (RK4, latch per step) to T_COMPARE_S.
+    """
+    Integrate with the simulator (RK4, latch per step) to T_COMPARE_S.
 
     Return the heel and the time the latch stopped the ingress.
     """
@@ -70,7 +71,8 @@ def ours(scenario) -> tuple:
 
 
 def reference(scenario, switch_s=None) -> float:
-    """Integrate with solve_ivp RK45 (rtol 1e-8) and return the heel.
+    """
+    Integrate with solve_ivp RK45 (rtol 1e-8) and return the heel.
 
     The ingress stops at the exact latch event, or at ``switch_s`` when given.
     """

@@ -1,4 +1,5 @@
-"""Heeling moment of the water on G deck, Hua eqs. (15) and (16), and the exact box.
+"""
+Heeling moment of the water on G deck, Hua eqs. (15) and (16), and the exact box.
 
 K_w = rho g V_w * lever(V_w, phi); lever > 0 heels to starboard.  The wedge formulas
 are written for phi > 0 and applied as sign(phi) * lever(|phi|): the water runs to
@@ -25,7 +26,8 @@ WEDGE_SHAPES = {
 
 def wedge_lever_m(volume_m3: float, heel_rad: float, breadth_m: float, tan_trim: float,
                   g_g_m: float, formula: str = 'eq16', cosphi: bool = True) -> float:
-    """Return the heeling lever (m) of eq. (16) or (15) with the small-heel regime.
+    """
+    Return the heeling lever (m) of eq. (16) or (15) with the small-heel regime.
 
     lever = cos(phi) [B/2 - k (V tan(alpha)/tan^2 phi)^(1/3) (1 - tan^2 phi) - G_g tan phi]
     for |phi| >= phi_t, and lever(phi_t) tan|phi| / tan(phi_t) below it.

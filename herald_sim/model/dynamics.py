@@ -1,4 +1,5 @@
-"""Right-hand side of the 4-DOF equations of motion, Hua eqs. (1)-(14) and (16).
+"""
+Right-hand side of the 4-DOF equations of motion, Hua eqs. (1)-(14) and (16).
 
 State vector (model frame of MODEL.md §1.1: x forward, y starboard, z down, axes
 horizontal and yawing with the ship; heel about the horizontal x axis):
@@ -75,7 +76,8 @@ class Current:
 
 
 class ShipDynamics:
-    """Evaluate the equations of motion for one configuration.
+    """
+    Evaluate the equations of motion for one configuration.
 
     Constants are computed once here; ``evaluate`` is the hot path, written in
     scalar ``math`` for speed.  ``freeze_turning`` holds u, v, r (Run 1: roll only).
@@ -145,10 +147,10 @@ class ShipDynamics:
 
     def loads(self, y: Sequence[float], inputs: Inputs) -> Loads:
         """Return the force and roll-moment breakdown at state ``y``."""
-        return self.evaluate(y, inputs)[1]
+        return Loads(*self.evaluate(y, inputs)[1])
 
     def evaluate(self, y: Sequence[float], inputs: Inputs) -> tuple:
-        """Return (dy/dt as a list, Loads) at state ``y``."""
+        """Return (dy/dt as a list, the ``Loads`` values as a tuple) at state ``y``."""
         u, v, r, phi, p, psi, _, _, m_w, delta = y
         speed = math.sqrt(u * u + v * v)
         speed_nd = max(speed, MIN_SPEED_M_S)
@@ -226,5 +228,4 @@ class ShipDynamics:
                  u * cos_psi - v * sin_psi + self.current.north_m_s,
                  u * sin_psi + v * cos_psi + self.current.east_m_s,
                  inputs.ingress_kg_s, d_delta]
-        return deriv, Loads(k_water, k_turn, k_restoring, k_r, k_damping, y_h0,
-                            n_h0 + n_h1, x_prop)
+        return deriv, (k_water, k_turn, k_restoring, k_r, k_damping, y_h0, n_h0 + n_h1, x_prop)

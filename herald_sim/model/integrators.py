@@ -1,4 +1,5 @@
-"""Fixed-step integrators for dy/dt = f(y): classical RK4 and the (1,1) Pade step.
+"""
+Fixed-step integrators for dy/dt = f(y): classical RK4 and the (1,1) Pade step.
 
 The (1,1) Pade approximant of exp(hJ), applied as a linearly implicit step
 (Price, Twizell & Wang 1987; Hua §2 'numerical method'):

@@ -1,4 +1,5 @@
-"""Typed ship particulars, hull derivatives, rudder data and model options.
+"""
+Typed ship particulars, hull derivatives, rudder data and model options.
 
 Every field is in SI units with the unit in its name (``_m``, ``_kg``,
 ``_rad``, ``_m_s`` ...) or is nondimensional as stated.  Defaults are the
@@ -71,7 +72,8 @@ class ShipParticulars:
 
 @dataclass(frozen=True)
 class HullDerivatives:
-    """Nondimensional hull derivatives of eqs. (6), (9)-(11) (Hua Table 2, MODEL.md §5.2).
+    """
+    Nondimensional hull derivatives of eqs. (6), (9)-(11) (Hua Table 2, MODEL.md §5.2).
 
     Forces are on 1/2 rho L d V^2, moments on 1/2 rho L^2 d V^2; beta and r' in rad,
     except the heel-coupling slopes, which are per degree of |heel| (Hirano Fig. 2).

@@ -1,4 +1,5 @@
-"""Scenario definition and the fixed-step simulator with ingress latch and capsize stop.
+"""
+Scenario definition and the fixed-step simulator with ingress latch and capsize stop.
 
 Per step (MODEL.md §7): update the ingress latch, apply the inputs, integrate with
 RK4 or the (1,1) Pade step, and stop when |phi| crosses the stop angle, with the
@@ -44,7 +45,8 @@ class InitialState:
 
 @dataclass(frozen=True)
 class IngressPhase:
-    """Constant-rate flooding of G deck through the bow doors (MODEL.md §4.1).
+    """
+    Constant-rate flooding of G deck through the bow doors (MODEL.md §4.1).
 
     It starts at ``start_s`` and stops for good at the first step where the speed
     is below ``stop_speed_fraction`` times the speed at its start (Hua: 'until the
@@ -106,7 +108,8 @@ class Scenario:
 
 
 class Simulator:
-    """Stateful fixed-step simulation of one scenario.
+    """
+    Stateful fixed-step simulation of one scenario.
 
     Commands (``set_rudder_command``, ``set_throttle``) take effect from the next
     step.  After capsize (|phi| >= stop angle) ``step`` does nothing and the state

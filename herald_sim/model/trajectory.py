@@ -1,4 +1,5 @@
-"""Run a scenario to its end and summarise it in the paper's terms.
+"""
+Run a scenario to its end and summarise it in the paper's terms.
 
 The summary figures are those of Hua's result tables, as magnitudes for HOFE's
 accident (turned to starboard, heel to port positive): the model's heel is
@@ -9,12 +10,10 @@ from dataclasses import dataclass
 import math
 from typing import List, Optional
 
-import numpy as np
-
-from herald_sim.model.dynamics import (
-    Inputs, Loads, MW, PHI, PSI, R, STATE_NAMES, U, V)
+from herald_sim.model.dynamics import Inputs, Loads, MW, PHI, PSI, R, STATE_NAMES, U, V
 from herald_sim.model.simulation import Scenario, Simulator
-from herald_sim.model.units import TONNE_KG, m_s_to_knots
+from herald_sim.model.units import m_s_to_knots, TONNE_KG
+import numpy as np
 
 MODEL_VERSION = '0.1.0'
 
@@ -95,7 +94,8 @@ def run(scenario: Scenario, dt_s: float = 0.05, integrator: str = 'rk4') -> Traj
 
 
 def heel_pause(traj: Trajectory) -> Optional[dict]:
-    """Return the heel pause, or None.
+    """
+    Return the heel pause, or None.
 
     The pause is the longest interval, ending before the maximum heel, over which
     |heel| stays at or above 10 deg and within a band 3 deg wide, if it lasts at

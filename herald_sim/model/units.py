@@ -1,4 +1,5 @@
-"""Unit conversions used at the edges of the model (config files, reports).
+"""
+Unit conversions used at the edges of the model (config files, reports).
 
 The model itself works in SI units only; knots, degrees and tonnes appear only
 where a user reads or writes them.
