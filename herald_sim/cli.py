@@ -3,12 +3,14 @@ Offline command-line runner ``herald-sim`` (also ``python -m herald_sim``); no R
 
     herald-sim run SCENARIO [--out DIR] [--dt S] [--integrator rk4|pade] [--set K=V ...]
     herald-sim runs [--out DIR] [--dt S] [--integrator rk4|pade] [--set K=V ...]
+    herald-sim report RUN_DIR                               (report.md of a run)
     herald-sim replay SCENARIO --bag DIR [--realtime]     (through the ROS nodes)
 """
 
 import argparse
 import csv
 import json
+import math
 from pathlib import Path
 import sys
 from typing import List, Optional, Sequence
@@ -104,8 +106,20 @@ def runs_table(results: Sequence[dict]) -> str:
     return '\n'.join(lines)
 
 
+def time_step_s(text: str) -> float:
+    """Parse --dt: a finite step in (0, 0.5] s (the RK4 rudder servo needs dt <= 0.5 s)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{text!r} is not a number') from None
+    if not (math.isfinite(value) and 0.0 < value <= 0.5):
+        raise argparse.ArgumentTypeError(f'{text!r}: expected a step in (0, 0.5] s')
+    return value
+
+
 def _add_model_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument('--dt', type=float, default=0.05, help='time step in s (default 0.05)')
+    parser.add_argument('--dt', type=time_step_s, default=0.05,
+                        help='time step in s, (0, 0.5] (default 0.05)')
     parser.add_argument('--integrator', choices=INTEGRATORS, default='rk4')
     parser.add_argument('--set', action='append', default=[], metavar='KEY=VALUE',
                         help='override a scenario or model key, e.g. options.water_formula=box')
@@ -131,6 +145,8 @@ def build_parser() -> argparse.ArgumentParser:
     every = sub.add_parser('runs', help="run the paper's twelve runs and print a table")
     every.add_argument('--out', default='out/runs', help='output directory')
     _add_model_arguments(every)
+    report = sub.add_parser('report', help='write report.md of a run directory')
+    report.add_argument('run_dir', type=Path, help='a directory written by herald-sim run')
     try:
         from herald_sim.replay import add_replay_arguments
     except ImportError:
@@ -155,6 +171,11 @@ def main(argv: Optional[List[str]] = None) -> int:
             table = runs_table(results)
             Path(args.out, 'runs.md').write_text(table + '\n')
             print(table)
+            from herald_sim.report import write_runs_report
+            print(write_runs_report(Path(args.out), results))
+        elif args.command == 'report':
+            from herald_sim.report import write_report
+            print(write_report(args.run_dir))
         else:
             from herald_sim.replay import replay_from_args
             return replay_from_args(args)

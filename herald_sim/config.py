@@ -162,12 +162,20 @@ def model_config_from_dict(source: str, data: dict, base: ModelConfig = ModelCon
 def load_model_config(path: Optional[Path] = None) -> ModelConfig:
     """Load ``herald.yaml`` (ROS parameters layout: ``/**: ros__parameters: {...}``)."""
     path = Path(path) if path is not None else config_dir() / 'herald.yaml'
-    data = _mapping(str(path), '(top level)', _read_yaml(path))
-    _check_keys(str(path), '', data, ['/**'])
-    node = _mapping(str(path), '/**', data['/**'])
-    _check_keys(str(path), '/**.', node, ['ros__parameters'])
-    params = _mapping(str(path), '/**.ros__parameters', node['ros__parameters'])
-    return model_config_from_dict(str(path), params, prefix='')
+    source = str(path)
+    data = _mapping(source, '(top level)', _read_yaml(path))
+    _check_keys(source, '', data, ['/**'])
+    node = _mapping(source, '/**', _required(source, '/**', data, '/**'))
+    _check_keys(source, '/**.', node, ['ros__parameters'])
+    params = _mapping(source, '/**.ros__parameters',
+                      _required(source, '/**.ros__parameters', node, 'ros__parameters'))
+    return model_config_from_dict(source, params, prefix='')
+
+
+def _required(source: str, key: str, data: dict, name: str) -> Any:
+    if name not in data:
+        raise ConfigError(source, key, 'missing')
+    return data[name]
 
 
 SCENARIO_KEYS = ('name', 'description', 'sources', 'notes', 't_end_s', 'stop_heel_deg',
@@ -276,7 +284,10 @@ def apply_overrides(source: str, data: dict, assignments: Iterable[str]) -> dict
 def load_scenario(name_or_path: str, model_file: Optional[Path] = None,
                   overrides: Iterable[str] = ()) -> Scenario:
     """Load a scenario by name (``run02``) or path, on top of the model file."""
-    path = scenario_path(name_or_path)
+    try:
+        path = scenario_path(name_or_path)
+    except FileNotFoundError as error:
+        raise ConfigError(str(name_or_path), '(file)', str(error)) from None
     base = load_model_config(model_file)
     data = apply_overrides(str(path), _read_yaml(path), overrides)
     return scenario_from_dict(str(path), data, base)
