@@ -18,6 +18,8 @@ from typing import List, Optional, Sequence
 from herald_sim.config import ConfigError, load_scenario
 from herald_sim.model.dynamics import Inputs, Loads, STATE_NAMES, STATE_UNITS
 from herald_sim.model.integrators import INTEGRATORS
+from herald_sim.model.particulars import ModelConfig
+from herald_sim.model.statics import static_capacity_kg, static_heel_rad
 from herald_sim.model.trajectory import run, summary, Trajectory
 from herald_sim.model.units import KNOT_M_S, TONNE_KG
 from herald_sim.paper import PAPER_FINAL, REFERENCE_FINAL
@@ -117,6 +119,18 @@ def time_step_s(text: str) -> float:
     return value
 
 
+def statics_text(config: ModelConfig) -> str:
+    """Return the static heels for 100-700 t and the static capacity (Hua §3, Run 1)."""
+    heels = []
+    for tonnes in range(100, 800, 100):
+        heel = static_heel_rad(config, tonnes * TONNE_KG)
+        text = 'capsize' if heel is None else f'{math.degrees(heel):.1f}°'
+        heels.append(f'{tonnes} t: {text}')
+    capacity_t = static_capacity_kg(config) / TONNE_KG
+    return (f'Static heel ({config.options.water_formula}): ' + ', '.join(heels)
+            + f'; static capacity {capacity_t:.0f} t (Hua: about 750 t).')
+
+
 def _add_model_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--dt', type=time_step_s, default=0.05,
                         help='time step in s, (0, 0.5] (default 0.05)')
@@ -168,7 +182,8 @@ def main(argv: Optional[List[str]] = None) -> int:
             print(json.dumps(result, indent=2))
         elif args.command == 'runs':
             results = [_run_one(args, name) for name in PAPER_RUNS]
-            table = runs_table(results)
+            table = runs_table(results) + '\n\n' + statics_text(
+                load_scenario(PAPER_RUNS[0], args.model_file, args.set).config)
             Path(args.out, 'runs.md').write_text(table + '\n')
             print(table)
             from herald_sim.report import write_runs_report
