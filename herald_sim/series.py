@@ -8,6 +8,7 @@ an offline run come from the same code.  SI units, model sign conventions
 
 from dataclasses import dataclass
 
+from herald_sim.analysis import equivalent_heel_deg
 from herald_sim.model.trajectory import Trajectory
 import numpy as np
 
@@ -42,5 +43,5 @@ class RunSeries:
                    ship.weight_n * ship.gm_m)
 
     def equivalent_heel_deg(self, moment_n_m: np.ndarray) -> np.ndarray:
-        """Return a roll moment as equivalent heel in degrees, heel to port positive."""
-        return -np.degrees(moment_n_m / self.restoring_scale_n_m)
+        """Return a roll moment as equivalent heel K' = K/(W GM) in degrees, heel to port > 0."""
+        return equivalent_heel_deg(moment_n_m, self.restoring_scale_n_m)
