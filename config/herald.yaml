@@ -57,10 +57,10 @@
       servo_time_constant_s: 0.2
     options:                      # MODEL.md §8: the reference reading
       water_formula: eq16         # eq16 | eq15 | box
-      g_g_m: -1.11                # G-deck freeboard couple; +2.92 and 0 are alternatives
+      g_g_m: null                 # null = -deck_freeboard_m = -1.11 (reference); +2.92, 0
       cosphi_in_kw: true
       gz_curve: smooth            # smooth | linear
-      turning_force: lift         # lift (-Z_h Y_h0) | full (-Z_h Y_h, eq. 7)
+      turning_force: lift         # lift (-Z_h Y_h0) | steady (-Z_h (Y_h0 - m_x u r)) | full (eq. 7)
       heel_coupling: clip         # clip | linear | cap
       heel_cap_deg: 15.0          # only for heel_coupling: cap
       rudder_inflow: false        # no rudder force at delta = 0 (reference)
@@ -69,3 +69,4 @@
       resistance_speed: V         # V | u in eq. (6)
       ingress_latch_speed: V      # V | u compared with 0.9 V0
       jzz_scales_with_izz: false
+      ingress_momentum_drag: 0.0  # c in X -= c q u (inflow accelerated to the ship's speed)

@@ -36,12 +36,15 @@ CHOICES = {'water_formula': WATER_FORMULAS, 'gz_curve': GZ_CURVES,
            'turning_force': TURNING_FORCES, 'heel_coupling': HEEL_COUPLINGS,
            'resistance_speed': SPEED_MEASURES, 'ingress_latch_speed': SPEED_MEASURES}
 
+OPTIONAL_NUMBERS = ('g_g_m',)
+"""Fields whose value may be null in a file (a derived default)."""
 POSITIVE = (1e-9, math.inf)
 ANY = (-math.inf, math.inf)
 # Allowed ranges in file units; keys not listed must be positive.
 RANGES = {
     'g_g_m': (-10.0, 10.0), 'trim_by_head_m': (-5.0, 5.0), 'x_a_m': (-30.0, 30.0),
-    'heel_cap_deg': (0.0, 60.0), 'hh_over_de': (0.0, 3.0), 'roll_damping_ratio': (0.0, 2.0),
+    'heel_cap_deg': (0.0, 60.0), 'ingress_momentum_drag': (0.0, 2.0),
+    'hh_over_de': (0.0, 3.0), 'roll_damping_ratio': (0.0, 2.0),
     'max_angle_deg': (0.0, 45.0), 'max_rate_deg_s': (0.1, 30.0),
     'x_h_over_length': (-1.0, 1.0), 'x_r_over_length': (-1.0, 1.0),
     'l_r_over_length': (-3.0, 3.0), 'flow_straightening_gamma_r': (0.0, 2.0),
@@ -117,7 +120,10 @@ def _dataclass_from(source: str, prefix: str, cls, data: dict, base=None):
         f = fields[key]
         name = f'{prefix}{key}'
         default = getattr(base, f.name) if base is not None else f.default
-        if isinstance(default, bool):
+        if f.name in OPTIONAL_NUMBERS:
+            value = _number(source, name, raw, key, optional=True)
+            values[f.name] = None if value is None else value * edge_key(f.name)[1]
+        elif isinstance(default, bool):
             if not isinstance(raw, bool):
                 raise ConfigError(source, name, f'expected true or false, got {raw!r}')
             values[f.name] = raw

@@ -55,8 +55,8 @@ TEXT_FIGURES = {
 MODELLING_CHOICES = (
     # (choice of the reference reading, MODEL.md section, key in summary['options'] or
     # a Scenario attribute, reference value)
-    ('G_g = −1.11 m in eq. (16): the G-deck freeboard, the added-buoyancy couple',
-     '§3.6', 'g_g_m', -1.11),
+    ('G_g = −1.11 m in eq. (16): minus the G-deck freeboard, the added-buoyancy couple '
+     '(g_g_m null: derived from ship.deck_freeboard_m)', '§3.6', 'g_g_m', None),
     ('small heel: the free-surface regime, K_w linear in tan φ below φ_t, so an upright '
      'ship with water on deck stays upright unless disturbed', '§3.6', None, None),
     ('GZ: the smooth C¹ curve (linear to 25°, peak 0.875 m at 34°, zero at 57°)',

@@ -43,7 +43,7 @@ MODEL_CASES = [
     ('bool-for-number', edited(MODEL_TEXT, 'n_phi: -0.0076', 'n_phi: true'), 'hull.n_phi'),
     ('nan', edited(MODEL_TEXT, 'gm_m: 1.7', 'gm_m: .nan'), 'ship.gm_m'),
     ('inf', edited(MODEL_TEXT, 'x_a_m: 5.0', 'x_a_m: .inf'), 'ship.x_a_m'),
-    ('minus-inf', edited(MODEL_TEXT, 'g_g_m: -1.11', 'g_g_m: -.inf'), 'options.g_g_m'),
+    ('minus-inf', edited(MODEL_TEXT, 'g_g_m: null', 'g_g_m: -.inf'), 'options.g_g_m'),
     ('out-of-range', edited(MODEL_TEXT, 'hh_over_de: 0.81', 'hh_over_de: 5.0'),
      'ship.hh_over_de'),
     ('negative-mass', edited(MODEL_TEXT, 'mass_t: 8600.0', 'mass_t: -8600.0'), 'ship.mass_t'),

@@ -65,7 +65,8 @@ class DeckWater:
     def from_config(cls, config: ModelConfig) -> 'DeckWater':
         """Build from the ship particulars and the water options."""
         ship, options = config.ship, config.options
-        return cls(options.water_formula, ship.breadth_m, ship.tan_trim, options.g_g_m,
+        g_g = -ship.deck_freeboard_m if options.g_g_m is None else options.g_g_m
+        return cls(options.water_formula, ship.breadth_m, ship.tan_trim, g_g,
                    options.cosphi_in_kw, ship.water_density_kg_m3, ship.gravity_m_s2,
                    box_deck.BoxDeck(ship.deck_length_m, ship.breadth_m))
 

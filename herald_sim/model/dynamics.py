@@ -22,7 +22,9 @@ Assembled system (MODEL.md §2):
 
 With K_turn = -Z_h Y_h (option 'full') the roll row gains the sway and yaw
 accelerations; the system stays block-triangular, so the 2x2 sway-yaw solve is
-followed by the roll row (the 4x4 solve written out).
+followed by the roll row (the 4x4 solve written out).  Option 'steady' uses the
+force of Hirano's steady-turn identification of Z_h, Y_h0 - m_x u r (eq. 7 without
+the acceleration terms).
 """
 
 from dataclasses import dataclass
@@ -125,7 +127,8 @@ class ShipDynamics:
         self._heel_cap_deg = math.degrees(opt.heel_cap_rad)
         self._zh = (ship.og_m, draught, ship.breadth_m, ship.hh_over_de)
         self._gm, self._gz_curve = ship.gm_m, opt.gz_curve
-        self._full_turning = opt.turning_force == 'full'
+        self._turning_force = opt.turning_force
+        self._ingress_drag = opt.ingress_momentum_drag
         self.water = DeckWater.from_config(config)
         # MMG rudder (Hirano §2.5).
         self._rudder_q = 0.5 * rho * rudder.area_m2 * rudder.lift_slope_f_alpha
@@ -172,7 +175,7 @@ class ShipDynamics:
             heel_deg = min(heel_deg, self._heel_cap_deg)
         ratio_b = self._kappa[0] * heel_deg
         ratio_r = self._kappa[1] * heel_deg
-        if self._coupling == 'clip':
+        if self._coupling != 'linear':
             ratio_r = max(ratio_r, -1.0)
         n_h1 = q_moment * (ratio_b * nb * beta + ratio_r * nr * r_nd + nphi * phi)
         # Eq. (6): propulsion minus resistance.
@@ -181,6 +184,9 @@ class ShipDynamics:
         else:
             resistance = self._resistance_coeff * speed * speed * (u / max(abs(u), MIN_SPEED_M_S))
         x_prop = inputs.throttle * self.full_thrust_n - resistance
+        if self._ingress_drag:
+            # Momentum of the inflow: water entering at rest is accelerated to u [C].
+            x_prop -= self._ingress_drag * inputs.ingress_kg_s * u
         # Hirano §2.5: MMG rudder normal force.
         u_r = max(u, MIN_RUDDER_INFLOW_M_S)
         if self._rudder_inflow:
@@ -213,7 +219,9 @@ class ShipDynamics:
         # Eqs. (12), (14): heeling moment of turning, K_turn = -Z_h Y_h.
         z_h = lateral_force_depth_m(phi, *self._zh)
         y_turn = y_h0
-        if self._full_turning:
+        if self._turning_force == 'steady':
+            y_turn -= m_x * u * r
+        elif self._turning_force == 'full':
             y_turn += -m_y * dv - m_x * u * r - m_y * self._xa * dr
         k_turn = -z_h * y_turn
         k_water = self.water.moment_n_m(m_w, phi)

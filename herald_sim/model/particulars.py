@@ -9,12 +9,13 @@ Enterprise (Hua 1996, Tables 1 and 2).
 
 from dataclasses import dataclass, field
 import math
+from typing import Optional
 
 from herald_sim.model.units import knots_to_m_s
 
 WATER_FORMULAS = ('eq16', 'eq15', 'box')
 GZ_CURVES = ('smooth', 'linear')
-TURNING_FORCES = ('lift', 'full')
+TURNING_FORCES = ('lift', 'steady', 'full')
 HEEL_COUPLINGS = ('clip', 'linear', 'cap')
 SPEED_MEASURES = ('V', 'u')
 
@@ -130,14 +131,17 @@ class ModelOptions:
 
     water_formula: str = 'eq16'
     """'eq16' hexahedron (Hua's), 'eq15' tetrahedron, 'box' exact flat deck."""
-    g_g_m: float = -1.11
-    """G_g of eqs. (15)/(16): -1.11 m (G-deck freeboard, added-buoyancy couple)."""
+    g_g_m: Optional[float] = None
+    """G_g of eqs. (15)/(16) in m; None = -ship.deck_freeboard_m = -1.11 m (the reference:
+    added-buoyancy couple, MODEL.md §3.6); +2.92 (G above deck) and 0 are alternatives."""
     cosphi_in_kw: bool = True
     """Multiply the bracket of eqs. (15)/(16) by cos(phi) (needed for a moment)."""
     gz_curve: str = 'smooth'
     turning_force: str = 'lift'
-    """K_turn = -Z_h Y_h0 ('lift') or -Z_h Y_h with eq. (7) ('full')."""
+    """K_turn = -Z_h Y_h0 ('lift'), -Z_h (Y_h0 - m_x u r) ('steady') or -Z_h Y_h, eq. (7)."""
     heel_coupling: str = 'clip'
+    """N'_r heel ratio clipped at 0 ('clip'), unclipped ('linear'), or both kappa terms
+    evaluated at min(|heel|, heel_cap) with the N'_r ratio clipped ('cap')."""
     heel_cap_rad: float = math.radians(15.0)
     """|heel| cap of the kappa terms for heel_coupling='cap' (Hirano's data span)."""
     rudder_inflow: bool = False
@@ -148,9 +152,12 @@ class ModelOptions:
     resistance_speed: str = 'V'
     """Speed squared in eq. (6): 'V' = sqrt(u^2 + v^2) or 'u'."""
     ingress_latch_speed: str = 'V'
-    """Speed compared with 0.9 V0 by the ingress latch: 'V' or surge 'u'."""
+    """Speed the ingress latch compares with 0.9 times its own value at the start: V or u."""
     jzz_scales_with_izz: bool = False
     """Run 7: scale J_zz with the changed I_zz instead of keeping it fixed."""
+    ingress_momentum_drag: float = 0.0
+    """Surge drag c q u of the inflowing water accelerated to the ship's speed [C]:
+    1 if it enters at rest, 0 (reference) as Hua, whose ingress durations it shortens."""
 
 
 @dataclass(frozen=True)
