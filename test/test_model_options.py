@@ -58,8 +58,8 @@ def test_g_g_defaults_to_minus_the_deck_freeboard():
     """G_g = None follows ship.deck_freeboard_m; an explicit G_g is used as given."""
     config = ModelConfig()
     assert DeckWater.from_config(config).g_g_m == -1.11
-    higher = dataclasses.replace(config, ship=dataclasses.replace(config.ship,
-                                                                   deck_freeboard_m=1.5))
+    ship = dataclasses.replace(config.ship, deck_freeboard_m=1.5)
+    higher = dataclasses.replace(config, ship=ship)
     assert DeckWater.from_config(higher).g_g_m == -1.5
     explicit = dataclasses.replace(config, options=ModelOptions(g_g_m=2.92))
     assert DeckWater.from_config(explicit).g_g_m == 2.92
