@@ -1,0 +1,364 @@
+"""
+ROS 2 node ``recorder``: write the simulator's topics into a rosbag2 (MCAP) bag.
+
+    python -m herald_sim.ros.recorder --ros-args -p output:=bags/run02
+
+It waits until every topic of ``topics`` has a publisher, takes each one's type and
+offered QoS from the graph, and subscribes raw (the CDR bytes are written unchanged)
+with the offered reliability and durability and a keep-all history.  The log time
+of a message is sim time: its header stamp, or else the stamp of the last ``/clock``
+published before it, matched by the DDS source timestamps: different topics arrive
+far out of order under load.  Messages are taken in batches, with their DDS message
+info, by a single-threaded executor (rclpy 7.1.6's EventsExecutor cannot pass the
+message info).  After each batch it publishes the newest sim time written on
+recorder/progress, which paces the simulator.  It ends on 'end' on scenario/events,
+once everything in flight is written, or on SIGINT / SIGTERM; either way the bag is
+closed complete, and the messages written per topic are logged and compared with the
+simulator's final status counts.
+"""
+
+from bisect import bisect_right
+from collections import deque
+import dataclasses
+import functools
+from importlib import import_module
+import json
+from pathlib import Path
+import struct
+import time
+from typing import Dict, List, Optional, Tuple
+
+from diagnostic_msgs.msg import DiagnosticArray
+from herald_sim.config import ConfigError, load_scenario, scenario_to_dict
+from herald_sim.model.trajectory import MODEL_VERSION
+from herald_sim.ros.messages import NANOSECONDS, status_values
+from herald_sim.ros.names import (
+    CLOCK_TOPIC, COMPRESSIONS, CUSTOM_DATA_PREFIX, END_EVENT, EVENTS_TOPIC, PROGRESS_TOPIC,
+    RECORDED_TOPICS, START_EVENT_PREFIX, STATUS_TOPIC)
+from herald_sim.ros.node_main import (
+    declare_parameters, DOUBLE, EXIT_FAILURE, EXIT_OK, NodeError, read_once, run_node,
+    StopRequest, STRING, STRINGS)
+from rclpy.duration import Duration
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability
+from rosbags.interfaces import QosTime
+from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
+from rosbags.typesys import get_typestore, Stores
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import String
+
+SPIN_S = 0.05
+PROGRESS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+DISCOVERY_POLL_S = 0.05
+HEADER_FIELD = ('header', 'std_msgs/Header')
+
+
+PARAMETERS = {
+    'output': ('', read_once(STRING, 'bag directory to create (must not exist)')),
+    'topics': (RECORDED_TOPICS, read_once(STRINGS, 'topics to record')),
+    'compression': ('none', read_once(STRING, 'MCAP chunk compression',
+                                      additional_constraints='none or zstd')),
+    'scenario': ('', read_once(
+        STRING, "scenario for the bag's custom_data; '' takes it from the 'start' event")),
+    'overrides': ([], read_once(STRINGS, 'KEY=VALUE scenario changes, as the simulator has')),
+    'model_file': ('', read_once(STRING, "model file; '' is the packaged one")),
+    'discovery_timeout_s': (30.0, read_once(DOUBLE, 'how long to wait for every topic')),
+    'drain_idle_s': (0.5, read_once(DOUBLE, "after 'end', stop once nothing arrived this long")),
+    'drain_timeout_s': (10.0, read_once(DOUBLE, "after 'end', stop after this long anyway")),
+}
+
+
+def message_class(msgtype: str):
+    """Return the rclpy class of a type name such as ``nav_msgs/msg/Odometry``."""
+    package, interface, name = msgtype.split('/')
+    return getattr(import_module(f'{package}.{interface}'), name)
+
+
+def cdr_stamp_ns(data: bytes) -> int:
+    """Return the builtin_interfaces/Time at the start of a CDR message, in ns."""
+    sec, nanosec = struct.unpack_from('<iI' if data[1] & 1 else '>iI', data, 4)
+    return sec * NANOSECONDS + nanosec
+
+
+def bag_qos(profile: QoSProfile) -> Qos:
+    """Return an offered rclpy QoS profile as rosbags' Qos (for metadata.yaml)."""
+    def duration(value: Duration) -> QosTime:
+        return QosTime(*divmod(value.nanoseconds, NANOSECONDS))
+
+    return Qos(QosHistory[profile.history.name], profile.depth,
+               QosReliability[profile.reliability.name], QosDurability[profile.durability.name],
+               duration(profile.deadline), duration(profile.lifespan),
+               QosLiveliness[profile.liveliness.name],
+               duration(profile.liveliness_lease_duration),
+               profile.avoid_ros_namespace_conventions)
+
+
+def subscription_qos(offered: List[QoSProfile]) -> QoSProfile:
+    """Return a keep-all subscription QoS compatible with every offered profile."""
+    reliable = all(p.reliability == ReliabilityPolicy.RELIABLE for p in offered)
+    latched = all(p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in offered)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_ALL,
+        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+
+
+def scenario_custom_data(name_or_path: str, model_file: str, overrides) -> Dict[str, str]:
+    """Return the bag's custom_data of a scenario: its name, setup, options, model version."""
+    scenario = load_scenario(name_or_path, Path(model_file) if model_file else None, overrides)
+    data = {'scenario': scenario.name, 'scenario_file': name_or_path,
+            'overrides': json.dumps(list(overrides)),
+            'model_options': json.dumps(dataclasses.asdict(scenario.config.options)),
+            'model_version': MODEL_VERSION,
+            'scenario_setup': json.dumps(scenario_to_dict(scenario))}
+    return {CUSTOM_DATA_PREFIX + key: value for key, value in data.items()}
+
+
+class SimTimeLog:
+    """Sim-time log stamps of header-less messages, from the /clock publication times."""
+
+    def __init__(self) -> None:
+        self.published_ns: List[int] = []
+        """DDS source timestamps of the clock messages, in publishing order."""
+        self.stamps_ns: List[int] = []
+
+    def add_clock(self, published_ns: int, stamp_ns: int) -> None:
+        """Record a clock message (clock messages arrive in the order published)."""
+        self.published_ns.append(published_ns)
+        self.stamps_ns.append(stamp_ns)
+
+    def covers(self, published_ns: int) -> bool:
+        """Whether a clock published after ``published_ns`` has been seen."""
+        return bool(self.published_ns) and published_ns < self.published_ns[-1]
+
+    def stamp_at(self, published_ns: int) -> int:
+        """Return the sim time of the last clock published before ``published_ns``."""
+        if not self.stamps_ns:
+            return 0
+        return self.stamps_ns[max(bisect_right(self.published_ns, published_ns) - 1, 0)]
+
+
+class Recorder(Node):
+    """The bag recorder node (see the module docstring)."""
+
+    def __init__(self) -> None:
+        super().__init__('recorder')
+        self.params = declare_parameters(self, PARAMETERS)
+        if not self.params['output']:
+            raise ValueError('parameter output (the bag directory) is required')
+        self.output = Path(self.params['output'])
+        if self.output.exists():
+            raise ValueError(f'output {self.output} exists already; refusing to overwrite it')
+        self.compression = self.params['compression']
+        if self.compression not in COMPRESSIONS:
+            raise ValueError(f'compression {self.compression!r}: expected one of {COMPRESSIONS}')
+        self.topics = [self.resolve_topic_name(t) for t in self.params['topics']]
+        self.clock_topic, self.status_topic, self.events_topic = (
+            self.resolve_topic_name(t) for t in (CLOCK_TOPIC, STATUS_TOPIC, EVENTS_TOPIC))
+        self.custom_data: Dict[str, str] = {}
+        if self.params['scenario']:
+            self.custom_data = scenario_custom_data(
+                self.params['scenario'], self.params['model_file'],
+                self.params['overrides'])
+        self.writer: Optional[Writer] = None
+        self.connections = {}
+        self.stamp_kinds: Dict[str, str] = {}
+        self.written: Dict[str, int] = {}
+        self.sim_counts: Dict[str, int] = {}
+        self.sim_time = SimTimeLog()
+        self.pending: deque = deque()
+        self.end_seen_at: Optional[float] = None
+        self.last_arrival = time.monotonic()
+        self._recorded = []
+        self._progress = self.create_publisher(Clock, PROGRESS_TOPIC, PROGRESS_QOS)
+        self._progress_msg = Clock()
+
+    # ---------------------------------------------------------------- set-up
+
+    def discover(self, stop: StopRequest) -> Optional[Dict[str, str]]:
+        """Wait for a publisher on every topic; return each topic's type (None if stopped)."""
+        deadline = time.monotonic() + self.params['discovery_timeout_s']
+        while True:
+            types = dict(self.get_topic_names_and_types())
+            found = {t: types[t] for t in self.topics
+                     if t in types and self.count_publishers(t) > 0}
+            if len(found) == len(self.topics) or stop or time.monotonic() > deadline:
+                break
+            time.sleep(DISCOVERY_POLL_S)
+        if stop:
+            return None
+        missing = [t for t in self.topics if t not in found]
+        if missing:
+            raise NodeError(f'no publisher of {", ".join(missing)} found; nothing recorded')
+        mixed = {t: names for t, names in found.items() if len(names) != 1}
+        if mixed:
+            raise NodeError(f'topics with more than one type: {mixed}')
+        return {topic: names[0] for topic, names in found.items()}
+
+    def start(self, types: Dict[str, str]) -> None:
+        """Create the bag, one connection per topic, and subscribe to every topic."""
+        typestore = get_typestore(Stores.ROS2_JAZZY)
+        self.writer = Writer(self.output, version=9, storage_plugin=StoragePlugin.MCAP)
+        if self.compression == 'zstd':
+            self.writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+        self.writer.open()
+        for topic, msgtype in types.items():
+            offered = [info.qos_profile for info in self.get_publishers_info_by_topic(topic)]
+            self.connections[topic] = self.writer.add_connection(
+                topic, msgtype, typestore=typestore,
+                offered_qos_profiles=[bag_qos(p) for p in offered])
+            cls = message_class(msgtype)
+            if topic == self.clock_topic:
+                self.stamp_kinds[topic] = 'clock'
+            elif next(iter(cls.get_fields_and_field_types().items()), None) == HEADER_FIELD:
+                self.stamp_kinds[topic] = 'header'
+            else:
+                self.stamp_kinds[topic] = 'clock time'
+            self.written[topic] = 0
+            self._recorded.append((topic, self.create_subscription(
+                cls, topic, functools.partial(self._on_message, topic),
+                subscription_qos(offered), raw=True)))
+        self.get_logger().info(f'recording {len(types)} topics into {self.output}')
+
+    # ---------------------------------------------------------------- recording
+
+    def _on_message(self, topic: str, data: bytes, info: dict) -> None:
+        """Write the message the executor took, then everything the subscriptions hold."""
+        self._write(topic, data, info)
+        self.drain()
+
+    def drain(self) -> None:
+        """Take and write every message waiting in any subscription, the clock first."""
+        taken = False
+        for topic, subscription in self._recorded:
+            with subscription.handle:
+                while True:
+                    message = subscription.handle.take_message(subscription.msg_type, True)
+                    if message is None:
+                        break
+                    self._write(topic, *message)
+                    taken = True
+        if taken:
+            self.last_arrival = time.monotonic()
+            if self.sim_time.stamps_ns:
+                written = self._progress_msg.clock
+                written.sec, written.nanosec = divmod(self.sim_time.stamps_ns[-1], NANOSECONDS)
+                self._progress.publish(self._progress_msg)
+
+    def _write(self, topic: str, data: bytes, info: dict) -> None:
+        kind = self.stamp_kinds[topic]
+        published_ns = info['source_timestamp']
+        if kind == 'clock time':
+            self.pending.append((topic, published_ns, data))
+        else:
+            stamp_ns = cdr_stamp_ns(data)
+            self._store(topic, stamp_ns, data)
+            if kind == 'clock':
+                self.sim_time.add_clock(published_ns, stamp_ns)
+        if topic == self.status_topic:
+            self._note_status(data)
+        elif topic == self.events_topic:
+            self._note_event(data)
+        self._write_pending(final=False)
+
+    def _write_pending(self, final: bool) -> None:
+        """Write the header-less messages whose sim time is known (all of them if final)."""
+        pending = self.pending
+        while pending and (final or self.sim_time.covers(pending[0][1])):
+            topic, published_ns, data = pending.popleft()
+            self._store(topic, self.sim_time.stamp_at(published_ns), data)
+
+    def _store(self, topic: str, stamp_ns: int, data: bytes) -> None:
+        self.writer.write(self.connections[topic], stamp_ns, data)
+        self.written[topic] += 1
+
+    def _note_status(self, data: bytes) -> None:
+        values = status_values(deserialize_message(data, DiagnosticArray))
+        prefix = 'published '
+        self.sim_counts = {key[len(prefix):]: int(value) for key, value in values.items()
+                           if key.startswith(prefix)}
+
+    def _note_event(self, data: bytes) -> None:
+        text = deserialize_message(data, String).data
+        if text.startswith(START_EVENT_PREFIX) and not self.custom_data:
+            name = text[len(START_EVENT_PREFIX):]
+            try:
+                self.custom_data = scenario_custom_data(name, '', ())
+            except (ConfigError, FileNotFoundError) as error:
+                self.get_logger().warning(f'custom_data: scenario {name!r}: {error}')
+                self.custom_data = {CUSTOM_DATA_PREFIX + 'scenario': name}
+        elif text == END_EVENT and self.end_seen_at is None:
+            self.end_seen_at = time.monotonic()
+            self.get_logger().info("'end' received: writing what is in flight")
+
+    def missing_counts(self) -> Dict[str, Tuple[int, int]]:
+        """Return {topic: (written, published)} where the simulator published more."""
+        return {topic: (self.written[topic], count) for topic, count in self.sim_counts.items()
+                if topic in self.written and self.written[topic] < count}
+
+    def scenario_over(self) -> bool:
+        """Whether 'end' was seen and everything in flight has been written."""
+        if self.end_seen_at is None:
+            return False
+        now = time.monotonic()
+        if now - self.end_seen_at >= self.params['drain_timeout_s']:
+            return True
+        if now - self.last_arrival < self.params['drain_idle_s']:
+            return False
+        self._write_pending(final=True)  # the simulator is paused: no clock will follow
+        return not self.missing_counts()
+
+    def close(self) -> int:
+        """Write what is left, close the bag, log the counts; return the exit code."""
+        self.drain()
+        self._write_pending(final=True)
+        for key, value in self.custom_data.items():
+            self.writer.set_custom_data(key, value)
+        self.writer.close()
+        self.get_logger().info(
+            f'wrote {sum(self.written.values())} messages to {self.output}: '
+            + ', '.join(f'{topic} {count}' for topic, count in self.written.items()))
+        missing = self.missing_counts()
+        if missing:
+            self.get_logger().error('fewer messages written than the simulator published: '
+                                    + ', '.join(f'{topic} {written} of {published}'
+                                                for topic, (written, published)
+                                                in missing.items()))
+            return EXIT_FAILURE
+        return EXIT_OK
+
+
+def _run(stop: StopRequest) -> int:
+    recorder = Recorder()
+    executor = SingleThreadedExecutor()
+    executor.add_node(recorder)
+    try:
+        types = recorder.discover(stop)
+        if types is None:
+            recorder.get_logger().info(f'{stop.signal_name} before recording: no bag written')
+            return EXIT_OK
+        recorder.start(types)
+        try:
+            while not stop and not recorder.scenario_over():
+                executor.spin_once(timeout_sec=SPIN_S)
+                recorder.drain()
+        finally:  # a complete bag, whatever happened
+            if stop:
+                recorder.get_logger().info(f'{stop.signal_name}: closing the bag')
+            exit_code = recorder.close()
+        return exit_code
+    finally:
+        recorder.destroy_node()
+        executor.shutdown()
+
+
+def main(args: Optional[list] = None) -> int:
+    """Record until the scenario ends or SIGINT / SIGTERM."""
+    return run_node('recorder', _run, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

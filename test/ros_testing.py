@@ -1,0 +1,70 @@
+"""Shared helpers of the ROS tests: private domains, node processes, a probe node."""
+
+import random
+import time
+from typing import Callable, Iterator
+
+from herald_sim.replay import NodeProcesses, ros_environment
+import pytest
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+
+TEST_DOMAIN_IDS = range(40, 100)
+DISCOVERY_TIMEOUT_S = 10.0
+
+
+@pytest.fixture
+def domain_id(monkeypatch) -> int:
+    """Return a private ROS_DOMAIN_ID for this test; keep DDS on this host."""
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    return random.choice(TEST_DOMAIN_IDS)
+
+
+@pytest.fixture
+def nodes(domain_id: int) -> Iterator[NodeProcesses]:
+    """Node processes in the test's domain, stopped and reaped when the test ends."""
+    with NodeProcesses(ros_environment(domain_id)) as processes:
+        yield processes
+
+
+class Probe:
+    """An rclpy node of the test process in the test's domain, with its executor."""
+
+    def __init__(self, domain_id: int) -> None:
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = rclpy.create_node('test_probe', context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def spin_until(self, done: Callable[[], bool], timeout_s: float = DISCOVERY_TIMEOUT_S,
+                   what: str = 'the condition') -> None:
+        """Spin until ``done()``; fail the test after ``timeout_s``."""
+        deadline = time.monotonic() + timeout_s
+        while not done():
+            if time.monotonic() > deadline:
+                pytest.fail(f'timed out after {timeout_s} s waiting for {what}')
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def call(self, client, request, timeout_s: float = DISCOVERY_TIMEOUT_S):
+        """Call a service (waiting for it first) and return the response."""
+        self.spin_until(client.service_is_ready, timeout_s, f'service {client.srv_name}')
+        future = client.call_async(request)
+        self.spin_until(future.done, timeout_s, f'the answer of {client.srv_name}')
+        return future.result()
+
+    def close(self) -> None:
+        """Destroy the node and shut its context down."""
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.context)
+
+
+@pytest.fixture
+def probe(domain_id: int) -> Iterator[Probe]:
+    """Return a probe node in the test's domain (destroyed after the test)."""
+    node = Probe(domain_id)
+    try:
+        yield node
+    finally:
+        node.close()
