@@ -1,8 +1,9 @@
 """
 Offline command-line runner ``herald-sim`` (also ``python -m herald_sim``); no ROS needed.
 
-    herald-sim run SCENARIO [--out DIR] [--dt S] [--integrator rk4|pade] [--set K=V ...]
-    herald-sim runs [--out DIR] [--dt S] [--integrator rk4|pade] [--set K=V ...]
+    herald-sim run SCENARIO [--out DIR] [--bag DIR] [--dt S] [--integrator rk4|pade]
+                   [--set K=V ...]
+    herald-sim runs [--out DIR] [--bags DIR] [--dt S] [--integrator rk4|pade] [--set K=V ...]
     herald-sim report RUN_DIR                               (report.md of a run)
     herald-sim replay SCENARIO --bag DIR [--realtime]     (through the ROS nodes)
 """
@@ -145,6 +146,14 @@ def _run_one(args, name: str) -> dict:
     scenario = load_scenario(name, args.model_file, args.set)
     traj = run(scenario, args.dt, args.integrator)
     out = Path(args.out) / scenario.name if args.command == 'runs' else Path(args.out)
+    bag = args.bag if args.command == 'run' else (
+        Path(args.bags) / scenario.name if args.bags else None)
+    if bag is not None:
+        from herald_sim.ros.offline_bag import write_offline_bag
+        if Path(bag).exists():
+            raise ConfigError(str(bag), '--bag', 'exists already; bags are never overwritten')
+        write_offline_bag(name, Path(bag), rate_hz=1.0 / args.dt, integrator=args.integrator,
+                          model_file=args.model_file, overrides=args.set)
     return write_run(traj, out)
 
 
@@ -155,9 +164,13 @@ def build_parser() -> argparse.ArgumentParser:
     one = sub.add_parser('run', help='run one scenario offline')
     one.add_argument('scenario', help='scenario name (run02) or path to a YAML file')
     one.add_argument('--out', default=None, help='output directory (default out/<scenario>)')
+    one.add_argument('--bag', type=Path, default=None,
+                     help='also write the run as a rosbag2 MCAP bag (the live format)')
     _add_model_arguments(one)
     every = sub.add_parser('runs', help="run the paper's twelve runs and print a table")
     every.add_argument('--out', default='out/runs', help='output directory')
+    every.add_argument('--bags', type=Path, default=None,
+                       help='also write each run as a bag DIR/<scenario>')
     _add_model_arguments(every)
     report = sub.add_parser('report', help='write report.md of a run directory')
     report.add_argument('run_dir', type=Path, help='a directory written by herald-sim run')

@@ -27,7 +27,8 @@ pytestmark = pytest.mark.slow
 EXPECTED_TYPES = {
     '/clock': 'rosgraph_msgs/msg/Clock', '/odom': 'nav_msgs/msg/Odometry',
     '/imu': 'sensor_msgs/msg/Imu', '/status': 'diagnostic_msgs/msg/DiagnosticArray',
-    '/scenario/events': 'std_msgs/msg/String',
+    '/scenario/events': 'std_msgs/msg/String', '/analysis': 'std_msgs/msg/Float64MultiArray',
+    '/markers': 'visualization_msgs/msg/MarkerArray', '/tf': 'tf2_msgs/msg/TFMessage',
     **{f'/{topic}': 'std_msgs/msg/Float64' for topic in FLOAT_TOPICS}}
 SERIES_FIELDS = ('time_s', 'heel_rad', 'yaw_rate_rad_s', 'speed_m_s', 'water_kg', 'north_m',
                  'east_m', 'roll_water_n_m', 'roll_turning_n_m', 'roll_restoring_n_m',
@@ -183,7 +184,7 @@ def test_recorder_stopped_by_sigint_leaves_a_complete_bag(nodes, tmp_path):  # n
         decoded = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages()]
         assert len(decoded) == reader.message_count > 0
         assert {c.topic for c in reader.connections} == {'/' + t.lstrip('/')
-                                                         for t in SIM_TOPICS}
+                                                         for t in SIM_TOPICS} | {'/tf'}
     with open(next(bag.glob('*.mcap')), 'rb') as stream:
         chunks = make_reader(stream).get_summary().chunk_indexes
     assert chunks and {chunk.compression for chunk in chunks} == {'zstd'}

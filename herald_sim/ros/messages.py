@@ -14,16 +14,20 @@ from typing import Dict, Mapping, Optional
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from herald_sim import frames
+from herald_sim.analysis import analysis_values, FIELDS
 from herald_sim.model.dynamics import DELTA, Loads, MW, P, PHI, PSI, R, U, V, X0, Y0
 from herald_sim.model.simulation import Simulator
 from herald_sim.ros.names import (
-    CAPSIZED, CLOCK_TOPIC, ERROR, FINISHED, FLOAT_TOPICS, RUNNING, TICK_TOPICS)
+    ANALYSIS_TOPIC, CAPSIZED, CLOCK_TOPIC, ERROR, FINISHED, FLOAT_TOPICS, RUNNING, TICK_TOPICS)
+from herald_sim.ros.visuals import ShipMarkers
 from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
-from std_msgs.msg import Float64
+from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
+from visualization_msgs.msg import MarkerArray
 
-TICK_TYPES = dict(zip(TICK_TOPICS, (Clock, Odometry, Imu, *(Float64,) * len(FLOAT_TOPICS))))
+TICK_TYPES = dict(zip(TICK_TOPICS, (Clock, Odometry, Imu, *(Float64,) * len(FLOAT_TOPICS),
+                                    Float64MultiArray)))
 """The message type of each per-tick topic, in publishing order."""
 
 EXACT_VARIANCE = 1e-12
@@ -58,15 +62,34 @@ class SimMessages:
         self.imu.angular_velocity_covariance = _diagonal(3, EXACT_VARIANCE)
         self.imu.linear_acceleration_covariance = _diagonal(3, EXACT_VARIANCE)
         self.floats = {topic: Float64() for topic in FLOAT_TOPICS}
+        self.analysis = Float64MultiArray()
+        self.analysis.layout.dim = [MultiArrayDimension(
+            label=','.join(FIELDS), size=len(FIELDS), stride=len(FIELDS))]
         self.by_topic = {CLOCK_TOPIC: self.clock, 'odom': self.odom, 'imu': self.imu,
-                         **self.floats}
+                         **self.floats, ANALYSIS_TOPIC: self.analysis}
+        self._markers: Optional[ShipMarkers] = None
+        self._markers_stamp_ns = -1
         self.set_frames(odom_frame, base_frame)
 
     def set_frames(self, odom_frame: str, base_frame: str) -> None:
         """Set the frame ids: odom (ENU, fixed) and base_link (FLU, heeled)."""
+        if (odom_frame, base_frame) != (self.odom.header.frame_id, self.imu.header.frame_id):
+            self._markers = None  # rebuilt in the new frames
         self.odom.header.frame_id = odom_frame
         self.odom.child_frame_id = base_frame
         self.imu.header.frame_id = base_frame
+
+    def fill_markers(self, sim: Simulator, stamp_ns: int) -> MarkerArray:
+        """Fill the ship's markers at ``stamp_ns`` (the track restarts when time goes back)."""
+        ship = sim.scenario.config.ship
+        if self._markers is None or self._markers.ship != ship:
+            self._markers = ShipMarkers(ship, self.odom.header.frame_id, self.imu.header.frame_id)
+        if stamp_ns < self._markers_stamp_ns:
+            self._markers.reset()
+        self._markers_stamp_ns = stamp_ns
+        stamp = Time()
+        stamp.sec, stamp.nanosec = divmod(stamp_ns, NANOSECONDS)
+        return self._markers.fill(sim.state, stamp)
 
     def fill(self, sim: Simulator, stamp_ns: int) -> Dict[str, object]:
         """
@@ -111,6 +134,7 @@ class SimMessages:
         floats['moments/turning'].data = loads.roll_turning
         floats['moments/restoring'].data = loads.roll_restoring
         floats['rudder_angle'].data = frames.ros_rudder_from_model(y[DELTA])
+        self.analysis.data = analysis_values(ship, y, loads, sim.scenario.initial.heading_rad)
         return self.by_topic
 
 

@@ -15,12 +15,21 @@ THROTTLE_CMD_TOPIC = 'throttle_cmd'
 FLOAT_TOPICS = ('heel', 'water_on_deck', 'moments/water', 'moments/turning',
                 'moments/restoring', 'rudder_angle')
 """std_msgs/Float64 topics of the simulator."""
-TICK_TOPICS = (CLOCK_TOPIC, 'odom', 'imu', *FLOAT_TOPICS)
+ANALYSIS_TOPIC = 'analysis'
+"""std_msgs/Float64MultiArray of ``herald_sim.analysis.FIELDS`` (the paper's units)."""
+MARKERS_TOPIC = 'markers'
+"""visualization_msgs/MarkerArray of the ship, published at ``MARKER_RATE_HZ``."""
+MARKER_RATE_HZ = 10.0
+TF_TOPIC = '/tf'
+"""tf2_msgs/TFMessage odom -> base_link: written into bags from odom (no Python tf2_msgs
+here), published live only where tf2_msgs is installed."""
+TICK_TOPICS = (CLOCK_TOPIC, 'odom', 'imu', *FLOAT_TOPICS, ANALYSIS_TOPIC)
 """Published once per tick, in this order (the clock first)."""
-SIM_TOPICS = (*TICK_TOPICS, STATUS_TOPIC)
+SIM_TOPICS = (*TICK_TOPICS, MARKERS_TOPIC, STATUS_TOPIC)
 """Every topic the simulator publishes."""
 RECORDED_TOPICS = [*SIM_TOPICS, EVENTS_TOPIC]
-"""What the bag of a run holds: the simulator's topics and the player's events."""
+"""What the bag of a run holds: the simulator's topics and the player's events (and
+``TF_TOPIC``, derived from odom by the bag writer)."""
 
 # Values of the 'state' key of the simulator's status.
 RUNNING, CAPSIZED, FINISHED, ERROR = 'running', 'capsized', 'finished', 'error'

@@ -29,12 +29,13 @@ import time
 from typing import Dict, List, Optional, Tuple
 
 from diagnostic_msgs.msg import DiagnosticArray
+from herald_sim.bag_tf import tf_from_odometry, TF_QOS, TF_TYPE
 from herald_sim.config import ConfigError, load_scenario, scenario_to_dict
 from herald_sim.model.trajectory import MODEL_VERSION
 from herald_sim.ros.messages import NANOSECONDS, status_values
 from herald_sim.ros.names import (
     CLOCK_TOPIC, COMPRESSIONS, CUSTOM_DATA_PREFIX, END_EVENT, EVENTS_TOPIC, PROGRESS_TOPIC,
-    RECORDED_TOPICS, START_EVENT_PREFIX, STATUS_TOPIC)
+    RECORDED_TOPICS, START_EVENT_PREFIX, STATUS_TOPIC, TF_TOPIC)
 from herald_sim.ros.node_main import (
     declare_parameters, DOUBLE, EXIT_FAILURE, EXIT_OK, NodeError, read_once, run_node,
     StopRequest, STRING, STRINGS)
@@ -156,8 +157,9 @@ class Recorder(Node):
         if self.compression not in COMPRESSIONS:
             raise ValueError(f'compression {self.compression!r}: expected one of {COMPRESSIONS}')
         self.topics = [self.resolve_topic_name(t) for t in self.params['topics']]
-        self.clock_topic, self.status_topic, self.events_topic = (
-            self.resolve_topic_name(t) for t in (CLOCK_TOPIC, STATUS_TOPIC, EVENTS_TOPIC))
+        self.clock_topic, self.status_topic, self.events_topic, self.odom_topic = (
+            self.resolve_topic_name(t) for t in (CLOCK_TOPIC, STATUS_TOPIC, EVENTS_TOPIC, 'odom'))
+        self.tf_connection = None
         self.custom_data: Dict[str, str] = {}
         if self.params['scenario']:
             self.custom_data = scenario_custom_data(
@@ -221,7 +223,12 @@ class Recorder(Node):
             self._recorded.append((topic, self.create_subscription(
                 cls, topic, functools.partial(self._on_message, topic),
                 subscription_qos(offered), raw=True)))
-        self.get_logger().info(f'recording {len(types)} topics into {self.output}')
+        if self.odom_topic in types and TF_TOPIC not in types:
+            self.tf_connection = self.writer.add_connection(
+                TF_TOPIC, TF_TYPE, typestore=typestore, offered_qos_profiles=[TF_QOS])
+            self.written[TF_TOPIC] = 0
+        self.get_logger().info(f'recording {len(types)} topics into {self.output}'
+                               + (f', and {TF_TOPIC} from odom' if self.tf_connection else ''))
 
     # ---------------------------------------------------------------- recording
 
@@ -274,6 +281,9 @@ class Recorder(Node):
     def _store(self, topic: str, stamp_ns: int, data: bytes) -> None:
         self.writer.write(self.connections[topic], stamp_ns, data)
         self.written[topic] += 1
+        if topic == self.odom_topic and self.tf_connection is not None:
+            self.writer.write(self.tf_connection, stamp_ns, tf_from_odometry(data))
+            self.written[TF_TOPIC] += 1
 
     def _note_status(self, data: bytes) -> None:
         values = status_values(deserialize_message(data, DiagnosticArray))

@@ -161,7 +161,8 @@ class ScenarioPlayer(Node):
         request = SetParameters.Request(parameters=[
             Parameter('scenario', value=str(self.scenario_file)).to_parameter_msg(),
             Parameter('overrides', Parameter.Type.STRING_ARRAY,
-                      self.overrides).to_parameter_msg()])
+                      self.overrides).to_parameter_msg(),
+            Parameter('pause_at_end', value=True).to_parameter_msg()])
         results = self._call(self.parameters_client, request, 'set_parameters').results
         for parameter, result in zip(request.parameters, results):
             if not result.successful:

@@ -37,7 +37,8 @@ from herald_sim.model.simulation import Simulator
 from herald_sim.ros.messages import (
     NANOSECONDS, NonFiniteState, sim_state, SimMessages, status_message, TICK_TYPES)
 from herald_sim.ros.names import (
-    PROGRESS_TOPIC, RUDDER_CMD_TOPIC, STATUS_TOPIC, THROTTLE_CMD_TOPIC)
+    MARKER_RATE_HZ, MARKERS_TOPIC, PROGRESS_TOPIC, RUDDER_CMD_TOPIC, STATUS_TOPIC,
+    THROTTLE_CMD_TOPIC)
 from herald_sim.ros.node_main import declare_parameters, rejected, run_node, StopRequest
 import numpy as np
 from rcl_interfaces.msg import (
@@ -49,6 +50,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 from std_srvs.srv import SetBool, Trigger
+from visualization_msgs.msg import MarkerArray
 
 PUBLISHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                            reliability=ReliabilityPolicy.RELIABLE,
@@ -101,6 +103,11 @@ PARAMETERS = {
                     'publishing it and before integrating on, so that commands sent while '
                     'paused act from exactly that time; it then returns to -1 (never)',
         floating_point_range=[FloatingPointRange(from_value=-1.0, to_value=1e6)])),
+    'pause_at_end': (False, ParameterDescriptor(
+        type=ParameterType.PARAMETER_BOOL,
+        description='pause after publishing the first tick of a finished run (capsize or '
+                    'end time), so that a bag ends there; false keeps publishing the final '
+                    'state with the clock advancing')),
     'start_paused': (False, ParameterDescriptor(
         type=ParameterType.PARAMETER_BOOL, read_only=True,
         description='start paused (publish nothing until pause is called with false)')),
@@ -126,6 +133,7 @@ class SimSettings:
     odom_frame: str
     base_frame: str
     pause_at_s: float
+    pause_at_end: bool
 
     def check(self) -> None:
         """Raise ValueError naming the first setting that cannot work."""
@@ -168,6 +176,9 @@ class SimNode(Node):
                                  for topic, msg_type in TICK_TYPES.items()]
         self._status_publisher = self.create_publisher(DiagnosticArray, STATUS_TOPIC,
                                                        PUBLISHED_QOS)
+        self._markers_publisher = self.create_publisher(MarkerArray, MARKERS_TOPIC,
+                                                        PUBLISHED_QOS)
+        self.markers_published = 0
         self.create_subscription(Float64, RUDDER_CMD_TOPIC, self._on_rudder_command,
                                  COMMAND_QOS)
         self.create_subscription(Float64, THROTTLE_CMD_TOPIC, self._on_throttle_command,
@@ -339,6 +350,10 @@ class SimNode(Node):
             self.tick()
         self._busy_ns += time.monotonic_ns() - start
 
+    def marker_every_ticks(self) -> int:
+        """Return the number of ticks between two marker messages (MARKER_RATE_HZ)."""
+        return max(1, round(self.settings.rate_hz / MARKER_RATE_HZ))
+
     def stamp_ns(self) -> int:
         """Return the sim time of the current tick."""
         return round(self.ticks * NANOSECONDS / self.settings.rate_hz)
@@ -355,6 +370,9 @@ class SimNode(Node):
             for publisher, msg in zip(self._tick_publishers, tick_messages.values()):
                 publisher.publish(msg)
             self.ticks_published += 1
+            if self.ticks % self.marker_every_ticks() == 0:
+                self._markers_publisher.publish(self.messages.fill_markers(self.sim, stamp_ns))
+                self.markers_published += 1
             self._tick_published = True
             self._last_stamp_ns = stamp_ns
             if sim_state(self.sim) != self._reported_state or stamp_ns >= self._next_status_ns:
@@ -362,6 +380,10 @@ class SimNode(Node):
             pause_at_s = self.settings.pause_at_s
             if 0.0 <= pause_at_s and stamp_ns >= round(pause_at_s * NANOSECONDS):
                 self._pause_at_tick(stamp_ns)
+                return
+            if self.settings.pause_at_end and self.sim.finished():
+                self._set_paused(True)
+                self._publish_status(stamp_ns)
                 return
         sim = self.sim
         for _ in range(self.settings.substeps):
@@ -388,6 +410,7 @@ class SimNode(Node):
         """Return the number of messages published so far on each topic (resolved names)."""
         counts = {publisher.topic_name: self.ticks_published
                   for publisher in self._tick_publishers}
+        counts[self._markers_publisher.topic_name] = self.markers_published
         counts[self._status_publisher.topic_name] = self.statuses_published
         return counts
 

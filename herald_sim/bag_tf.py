@@ -1,0 +1,35 @@
+"""
+The ``/tf`` of a bag, odom -> base_link, derived from the odometry (pure rosbags).
+
+Foxglove's 3D panel needs a transform path from ``base_link`` to the display frame
+``odom``.  No Python tf2_msgs package exists for the PyPI ROS wheels, so bag writers
+(the recorder and the offline writer) write one tf2_msgs/TFMessage per odometry
+message, with its stamp, frames, position and orientation, through rosbags' Jazzy
+typestore.
+"""
+
+from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability
+from rosbags.interfaces import QosTime
+from rosbags.typesys import get_typestore, Stores
+
+TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+ODOMETRY_TYPE = 'nav_msgs/msg/Odometry'
+TF_TYPE = 'tf2_msgs/msg/TFMessage'
+_UNSET = QosTime(sec=0, nsec=0)
+TF_QOS = Qos(QosHistory.KEEP_LAST, 100, QosReliability.RELIABLE, QosDurability.VOLATILE,
+             _UNSET, _UNSET, QosLiveliness.AUTOMATIC, _UNSET, False)
+"""The QoS of /tf as tf2_ros broadcasters offer it (reliable, volatile, depth 100)."""
+
+
+def tf_from_odometry(odometry_cdr: bytes) -> bytes:
+    """Return the CDR of the TFMessage with the one transform of an Odometry (CDR)."""
+    types = TYPESTORE.types
+    odom = TYPESTORE.deserialize_cdr(odometry_cdr, ODOMETRY_TYPE)
+    position = odom.pose.pose.position
+    transform = types['geometry_msgs/msg/TransformStamped'](
+        header=odom.header, child_frame_id=odom.child_frame_id,
+        transform=types['geometry_msgs/msg/Transform'](
+            translation=types['geometry_msgs/msg/Vector3'](
+                x=position.x, y=position.y, z=position.z),
+            rotation=odom.pose.pose.orientation))
+    return TYPESTORE.serialize_cdr(types[TF_TYPE](transforms=[transform]), TF_TYPE)
