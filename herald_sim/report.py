@@ -311,17 +311,32 @@ def _initial_lines(scenario: Optional[Scenario]) -> List[str]:
 
 
 def write_report(run_dir: Path) -> Path:
-    """Write ``report.md`` and ``report_figure.png/.svg`` into a run directory; return it."""
+    """
+    Write ``report.md`` and ``report_figure.png/.svg`` into a run directory or a bag.
+
+    A run directory is one written by ``herald-sim run`` (summary.json, trajectory.csv);
+    a bag directory (metadata.yaml) is read back with ``bag_series.BagRun``.
+    """
     run_dir = Path(run_dir)
-    result = _load_summary(run_dir)
-    csv_path = run_dir / 'trajectory.csv'
-    if not csv_path.is_file():
-        raise FileNotFoundError(f'{csv_path}: no such file')
-    name = str(result['scenario'])
-    scenario, why = _try_load_scenario(name)
-    ship, ship_source = _ship_context(scenario)
-    restoring_scale = ship.weight_n * ship.gm_m
-    series = read_series(csv_path, name, restoring_scale)
+    if (run_dir / 'metadata.yaml').is_file():
+        from herald_sim.bag_series import BagRun
+        recorded = BagRun(run_dir)
+        result, series, source = recorded.summary(), recorded.series(), 'the bag'
+        name = str(result['scenario'])
+        scenario, why = _try_load_scenario(name)
+        ship, ship_source = _ship_context(scenario)
+        restoring_scale = series.restoring_scale_n_m
+    else:
+        result = _load_summary(run_dir)
+        csv_path = run_dir / 'trajectory.csv'
+        if not csv_path.is_file():
+            raise FileNotFoundError(f'{csv_path}: no such file')
+        name = str(result['scenario'])
+        scenario, why = _try_load_scenario(name)
+        ship, ship_source = _ship_context(scenario)
+        restoring_scale = ship.weight_n * ship.gm_m
+        series, source = read_series(csv_path, name, restoring_scale), 'trajectory.csv'
+
     with matplotlib.rc_context({'svg.fonttype': 'none', 'svg.hashsalt': 'herald_sim'}):
         figures = draw_run_figure(series, run_dir / FIGURE_STEM, FIGURE_FORMATS)
     options = result.get('options', {})
@@ -340,7 +355,7 @@ def write_report(run_dir: Path) -> Path:
               f'![{name}: heel, heeling moments, turning rate, speed, water and track]'
               f'({figures[0].name})', '',
               'Also as ' + ', '.join(f'[{p.suffix[1:].upper()}]({p.name})' for p in figures[1:])
-              + f'.  Drawn from trajectory.csv ({len(series.time_s)} samples).', '',
+              + f'.  Drawn from {source} ({len(series.time_s)} samples).', '',
               "The moments are drawn as equivalent heel K' = K / (W·GM) (MODEL.md §3.7) with "
               f'W·GM = {restoring_scale / 1e6:.1f} MN·m/rad (W = {ship.weight_n / 1e6:.1f} MN, '
               f'GM = {ship.gm_m:.2f} m), {ship_source}.', '']

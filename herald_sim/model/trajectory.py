@@ -94,6 +94,11 @@ def run(scenario: Scenario, dt_s: float = 0.05, integrator: str = 'rk4') -> Traj
 
 
 def heel_pause(traj: Trajectory) -> Optional[dict]:
+    """Return the heel pause of a run, or None (see ``heel_pause_of``)."""
+    return heel_pause_of(traj.time_s, traj.states[:, PHI])
+
+
+def heel_pause_of(time_s: np.ndarray, heel_rad: np.ndarray) -> Optional[dict]:
     """
     Return the heel pause, or None.
 
@@ -103,8 +108,8 @@ def heel_pause(traj: Trajectory) -> Optional[dict]:
     20-25 degrees heel').  Reported: the mean |heel| over it, its duration and
     its start time.
     """
-    heel = np.abs(traj.states[:, PHI])
-    time = traj.time_s
+    heel = np.abs(heel_rad)
+    time = time_s
     end = int(np.argmax(heel))
     best = None
     first = 0

@@ -21,8 +21,9 @@ MARKERS_TOPIC = 'markers'
 """visualization_msgs/MarkerArray of the ship, published at ``MARKER_RATE_HZ``."""
 MARKER_RATE_HZ = 10.0
 TF_TOPIC = '/tf'
-"""tf2_msgs/TFMessage odom -> base_link: written into bags from odom (no Python tf2_msgs
-here), published live only where tf2_msgs is installed."""
+"""tf2_msgs/TFMessage odom -> base_link: written into every bag from odom by the bag
+writers (the PyPI ROS wheels have no Python tf2_msgs, so the simulator does not publish
+it live; live tools use odom's pose)."""
 TICK_TOPICS = (CLOCK_TOPIC, 'odom', 'imu', *FLOAT_TOPICS, ANALYSIS_TOPIC)
 """Published once per tick, in this order (the clock first)."""
 SIM_TOPICS = (*TICK_TOPICS, MARKERS_TOPIC, STATUS_TOPIC)
