@@ -194,7 +194,11 @@ def main(argv: Optional[List[str]] = None) -> int:
             result = _run_one(args, args.scenario)
             print(json.dumps(result, indent=2))
         elif args.command == 'runs':
-            results = [_run_one(args, name) for name in PAPER_RUNS]
+            from herald_sim.report import progress
+            results = []
+            for i, name in enumerate(PAPER_RUNS, 1):
+                progress(f'[{i}/{len(PAPER_RUNS)}] {name} ...')
+                results.append(_run_one(args, name))
             table = runs_table(results) + '\n\n' + statics_text(
                 load_scenario(PAPER_RUNS[0], args.model_file, args.set).config)
             Path(args.out, 'runs.md').write_text(table + '\n')

@@ -371,7 +371,7 @@ def write_report(run_dir: Path) -> Path:
     return path
 
 
-def _progress(text: str) -> None:
+def progress(text: str) -> None:
     """Print a progress line to stderr, only on a terminal."""
     stream = sys.stderr
     if stream is not None and stream.isatty():
@@ -385,7 +385,7 @@ def write_runs_report(out_dir: Path, results: Sequence[dict]) -> Path:
     count = len(results)
     for i, result in enumerate(results, start=1):
         name = str(result['scenario'])
-        _progress(f'[{i}/{count}] {name} ...')
+        progress(f'[{i}/{count}] {name} ...')
         write_report(out_dir / name)
         scenario, _ = _try_load_scenario(name)
         description = f': {scenario.description}' if scenario and scenario.description else ''
