@@ -253,6 +253,8 @@ class SimNode(Node):
                            f't = {self._last_stamp_ns / NANOSECONDS:.3f} s'
         return response
 
+    # The two handlers stay separate: rclpy throttles a warning per call site, so a
+    # shared helper would let bad rudder commands hide bad throttle commands.
     def _on_rudder_command(self, msg: Float64) -> None:
         rudder = msg.data
         if not math.isfinite(rudder):
