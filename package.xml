@@ -2,7 +2,7 @@
 <?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
 <package format="3">
   <name>herald_sim</name>
-  <version>0.1.0</version>
+  <version>0.2.0</version>
   <description>Simulation of the capsize of the ro-ro ferry Herald of Free Enterprise (Zeebrugge, 6 March 1987): ship physics, ROS 2 nodes, scenario replay and bag recording.</description>
   <maintainer email="herald-sim@example.com">Herald sim maintainers</maintainer>
   <license>Apache-2.0</license>

@@ -1,9 +1,12 @@
 import os
+import xml.etree.ElementTree as ElementTree
 
 from setuptools import find_packages, setup
 
 package_name = 'herald_sim'
 here = os.path.dirname(os.path.abspath(__file__))
+# package.xml is the one source of the version (ROS tools read it there).
+version = ElementTree.parse(os.path.join(here, 'package.xml')).getroot().findtext('version')
 
 
 def config_data_files():
@@ -25,7 +28,7 @@ def config_data_files():
 
 setup(
     name=package_name,
-    version='0.1.0',
+    version=version,
     packages=find_packages(exclude=['test']),
     data_files=[
         ('share/ament_index/resource_index/packages',

@@ -1,112 +1,51 @@
 """
-Offline command-line runner ``herald-sim`` (also ``python -m herald_sim``); no ROS needed.
+The command line ``herald-sim`` (also ``python -m herald_sim``).
 
-    herald-sim run SCENARIO [--out DIR] [--bag DIR] [--dt S] [--integrator rk4|pade]
-                   [--set K=V ...]
-    herald-sim runs [--out DIR] [--bags DIR] [--dt S] [--integrator rk4|pade] [--set K=V ...]
-    herald-sim report RUN_DIR                               (report.md of a run)
-    herald-sim replay SCENARIO --bag DIR [--realtime]     (through the ROS nodes)
+Building the parser imports nothing heavy: each command imports what it needs when it
+runs (matplotlib for figures, rosbags for bags, rclpy for the ROS nodes), and a missing
+one is reported in one line naming it.
 """
 
 import argparse
-import csv
+import importlib
 import json
 import math
 from pathlib import Path
 import sys
-from typing import List, Optional, Sequence
+from typing import Any, Dict, List, Optional
 
+from herald_sim import __version__
 from herald_sim.config import ConfigError, load_scenario
-from herald_sim.model.dynamics import Inputs, Loads, STATE_NAMES, STATE_UNITS
 from herald_sim.model.integrators import INTEGRATORS
-from herald_sim.model.particulars import ModelConfig
-from herald_sim.model.statics import static_capacity_kg, static_heel_rad
-from herald_sim.model.trajectory import run, summary, Trajectory
-from herald_sim.model.units import KNOT_M_S, TONNE_KG
-from herald_sim.paper import PAPER_FINAL, REFERENCE_FINAL
-import numpy as np
+from herald_sim.ros.interface import COMPRESSIONS
 
 PAPER_RUNS = tuple(f'run{i:02d}' for i in range(1, 13))
+EXIT_OK, EXIT_FAILURE, EXIT_USAGE = 0, 1, 2
+DESCRIPTION = """\
+Simulate the capsize of the ro-ro ferry Herald of Free Enterprise (Zeebrugge, 1987):
+Hua's (1996) 4-DOF model with the heel-turning coupling of Hirano & Takashina (1980).
+'run', 'runs' and 'report' work offline; 'replay' runs the ROS 2 nodes."""
+SCENARIO_HELP = 'scenario name (run02, accident1987) or path to a scenario YAML file'
 
 
-def trajectory_columns(traj: Trajectory) -> dict:
-    """Return the CSV columns of a run: time, every state, derived figures, loads."""
-    columns = {'time_s': traj.time_s}
-    for i, (name, unit) in enumerate(zip(STATE_NAMES, STATE_UNITS)):
-        columns[f'{name}_{unit.replace("/", "_per_")}'] = traj.states[:, i]
-    columns['speed_kn'] = traj.speed_m_s / KNOT_M_S
-    columns['drift_deg'] = np.degrees(traj.drift_rad)
-    heading = traj.column('psi')
-    columns['turned_deg'] = np.degrees(heading - heading[0])
-    columns['heel_to_port_deg'] = -np.degrees(traj.column('phi'))
-    columns['water_t'] = traj.column('m_w') / TONNE_KG
-    for name in Inputs._fields:
-        columns[f'input_{name}'] = traj.column(name)
-    for name in Loads._fields:
-        unit = 'N_m' if name.startswith('roll') or name == 'yaw_hull' else 'N'
-        columns[f'{name}_{unit}'] = traj.column(name)
-    return columns
+class MissingDependency(Exception):
+    """A command needs a Python package that is not installed."""
 
 
-def write_run(traj: Trajectory, out: Path) -> dict:
-    """Write summary.json, trajectory.csv and figure.png of a run into ``out``."""
-    from herald_sim.figures import draw_run_figure
-    from herald_sim.series import RunSeries
-
-    out.mkdir(parents=True, exist_ok=True)
-    result = summary(traj)
-    (out / 'summary.json').write_text(json.dumps(result, indent=2) + '\n')
-    columns = trajectory_columns(traj)
-    with open(out / 'trajectory.csv', 'w', newline='') as stream:
-        writer = csv.writer(stream)
-        writer.writerow(columns)
-        writer.writerows(zip(*(np.asarray(c).tolist() for c in columns.values())))
-    draw_run_figure(RunSeries.from_trajectory(traj), out / 'figure')
-    return result
+def _module(name: str, what: str) -> Any:
+    """Import a module a command needs; a missing package raises MissingDependency."""
+    try:
+        return importlib.import_module(name)
+    except ModuleNotFoundError as error:
+        raise MissingDependency(f'{what} needs the Python package {error.name!r}, which is '
+                                'not installed (bash scripts/setup.sh installs it)') from None
 
 
-def _cell(value, digits: int = 1) -> str:
-    if value is None:
-        return '-'
-    if isinstance(value, bool):
-        return 'yes' if value else 'no'
-    text = f'{value:.{digits}f}'
-    return text[1:] if text.startswith('-') and float(text) == 0.0 else text
-
-
-TABLE_FIGURES = (
-    # (header, key in summary['final'] or summary, digits)
-    ('capsized', 'capsized', 0), ('t(50°) s', 'time_to_capsize_s', 1),
-    ('V kn', 'speed_kn', 1), ('u kn', 'surge_speed_kn', 1), ('turned °', 'turned_deg', 1),
-    ('r °/s', 'turning_rate_deg_s', 2), ('drift °', 'drift_deg', 1), ('water t', 'water_t', 0),
-    ('ingress stop s', 'ingress_stop_s', 1),
-)
-
-
-def runs_table(results: Sequence[dict]) -> str:
-    """Return a Markdown table: each figure as 'ours (P paper, R MODEL.md §9 reference)'."""
-    header = ['run'] + [h for h, _, _ in TABLE_FIGURES] + ['max heel °', 'heel pause']
-    lines = ['| ' + ' | '.join(header) + ' |', '|' + '---|' * len(header)]
-    for result in results:
-        name = result['scenario']
-        row = [name]
-        for _, key, digits in TABLE_FIGURES:
-            ours = result['final'].get(key, result.get(key))
-            text = _cell(ours, digits)
-            extra = [_cell(table[name][key], digits) if key in table.get(name, {}) else ''
-                     for table in (PAPER_FINAL, REFERENCE_FINAL)]
-            if any(extra):
-                text += f' (P {extra[0] or "-"}, R {extra[1] or "-"})'
-            row.append(text)
-        pause = result['heel_pause']
-        row.append(_cell(result['max_heel_deg']))
-        row.append('-' if pause is None else
-                   f"{pause['angle_deg']:.1f}° for {pause['duration_s']:.1f} s")
-        lines.append('| ' + ' | '.join(row) + ' |')
-    lines.append('')
-    lines.append('Cells: ours (P: Hua 1996 as printed, R: MODEL.md §9 reference reading); '
-                 'speed printed by Hua may be u or V.')
-    return '\n'.join(lines)
+def progress(text: str) -> None:
+    """Print a progress line to stderr, only on a terminal."""
+    stream = sys.stderr
+    if stream is not None and stream.isatty():
+        print(text, file=stream, flush=True)
 
 
 def time_step_s(text: str) -> float:
@@ -120,101 +59,160 @@ def time_step_s(text: str) -> float:
     return value
 
 
-def statics_text(config: ModelConfig) -> str:
-    """Return the static heels for 100-700 t and the static capacity (Hua §3, Run 1)."""
-    heels = []
-    for tonnes in range(100, 800, 100):
-        heel = static_heel_rad(config, tonnes * TONNE_KG)
-        text = 'capsize' if heel is None else f'{math.degrees(heel):.1f}°'
-        heels.append(f'{tonnes} t: {text}')
-    capacity_t = static_capacity_kg(config) / TONNE_KG
-    return (f'Static heel ({config.options.water_formula}): ' + ', '.join(heels)
-            + f'; static capacity {capacity_t:.0f} t (Hua: about 750 t).')
-
-
 def _add_model_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--dt', type=time_step_s, default=0.05,
-                        help='time step in s, (0, 0.5] (default 0.05)')
-    parser.add_argument('--integrator', choices=INTEGRATORS, default='rk4')
+                        help='integration time step in s, in (0, 0.5]')
+    parser.add_argument('--integrator', choices=INTEGRATORS, default='rk4',
+                        help="fixed-step RK4, or the paper's (1,1) Pade step")
+    _add_scenario_arguments(parser)
+
+
+def _add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--set', action='append', default=[], metavar='KEY=VALUE',
-                        help='override a scenario or model key, e.g. options.water_formula=box')
+                        help='change a scenario or model key (VALUE is YAML), e.g. '
+                             'options.water_formula=box or initial.speed_kn=16; repeatable')
     parser.add_argument('--model-file', type=Path, default=None,
                         help='model file (default: the packaged config/herald.yaml)')
 
 
-def _run_one(args, name: str) -> dict:
-    scenario = load_scenario(name, args.model_file, args.set)
-    traj = run(scenario, args.dt, args.integrator)
-    out = Path(args.out) / scenario.name if args.command == 'runs' else Path(args.out)
-    bag = args.bag if args.command == 'run' else (
-        Path(args.bags) / scenario.name if args.bags else None)
-    if bag is not None:
-        from herald_sim.ros.offline_bag import write_offline_bag
-        if Path(bag).exists():
-            raise ConfigError(str(bag), '--bag', 'exists already; bags are never overwritten')
-        write_offline_bag(name, Path(bag), rate_hz=1.0 / args.dt, integrator=args.integrator,
-                          model_file=args.model_file, overrides=args.set)
-    return write_run(traj, out)
-
-
 def build_parser() -> argparse.ArgumentParser:
     """Return the argument parser of ``herald-sim``."""
-    parser = argparse.ArgumentParser(prog='herald-sim', description=__doc__.strip().split('\n')[0])
-    sub = parser.add_subparsers(dest='command', required=True)
-    one = sub.add_parser('run', help='run one scenario offline')
-    one.add_argument('scenario', help='scenario name (run02) or path to a YAML file')
-    one.add_argument('--out', default=None, help='output directory (default out/<scenario>)')
+    formatter = argparse.ArgumentDefaultsHelpFormatter
+    parser = argparse.ArgumentParser(prog='herald-sim', description=DESCRIPTION,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('--version', action='version', version=f'%(prog)s {__version__}')
+    sub = parser.add_subparsers(dest='command', required=True, metavar='COMMAND')
+    one = sub.add_parser('run', formatter_class=formatter, help='run one scenario offline',
+                         description='Run one scenario offline: summary.json and '
+                                     'trajectory.csv in --out, optionally its figure and bag.')
+    one.add_argument('scenario', help=SCENARIO_HELP)
+    one.add_argument('--out', type=Path, default=None,
+                     help='output directory (default: out/<scenario>)')
+    one.add_argument('--figure', action='store_true', help='also draw figure.png')
     one.add_argument('--bag', type=Path, default=None,
-                     help='also write the run as a rosbag2 MCAP bag (the live format)')
+                     help='also write the run as a rosbag2 MCAP bag in this new directory '
+                          "(the live recorder's format)")
     _add_model_arguments(one)
-    every = sub.add_parser('runs', help="run the paper's twelve runs and print a table")
-    every.add_argument('--out', default='out/runs', help='output directory')
+    every = sub.add_parser('runs', formatter_class=formatter,
+                           help="run Hua's twelve runs: table and reports",
+                           description="Run Hua's twelve runs: each in DIR/<run> with its "
+                                       'report, the comparison table in DIR/runs.md and '
+                                       'DIR/report.md.')
+    every.add_argument('--out', type=Path, default=Path('out/runs'), help='output directory')
     every.add_argument('--bags', type=Path, default=None,
-                       help='also write each run as a bag DIR/<scenario>')
+                       help='also write each run as a bag DIR/<run>')
     _add_model_arguments(every)
-    report = sub.add_parser('report', help='write report.md of a run directory')
-    report.add_argument('run_dir', type=Path, help='a directory written by herald-sim run')
-    try:
-        from herald_sim.replay import add_replay_arguments
-    except ImportError:
-        add_replay_arguments = None
-    if add_replay_arguments is not None:
-        add_replay_arguments(sub.add_parser('replay', help='replay a scenario through the '
-                                            'ROS 2 nodes into a bag and draw its figure'))
+    report = sub.add_parser('report', formatter_class=formatter,
+                            help='write report.md of a run directory or a bag',
+                            description='Write report.md with its figures into a directory '
+                                        "written by 'herald-sim run' or into a bag "
+                                        "directory (from 'run --bag', 'replay' or the "
+                                        'recorder).')
+    report.add_argument('run_dir', type=Path, help='a run directory or a bag directory')
+    replay = sub.add_parser('replay', formatter_class=formatter,
+                            help='replay a scenario through the ROS 2 nodes into a bag',
+                            description='Replay a scenario through the ROS 2 nodes '
+                                        '(sim_node, scenario_player, recorder) into a bag, '
+                                        'and draw its figure.')
+    replay.add_argument('scenario', help=SCENARIO_HELP)
+    replay.add_argument('--bag', type=Path, required=True,
+                        help='bag directory to create (must not exist)')
+    replay.add_argument('--realtime', action='store_true',
+                        help='run at wall-clock pace (default: free-running, paced by the '
+                             'recorder)')
+    replay.add_argument('--rate-hz', type=float, default=50.0,
+                        help='simulator ticks per sim second')
+    replay.add_argument('--substeps', type=int, default=1, help='integration steps per tick')
+    replay.add_argument('--compression', choices=COMPRESSIONS, default='none',
+                        help='MCAP chunk compression')
+    replay.add_argument('--timeout', type=float, default=None,
+                        help='wall-clock limit of the run in s (default: scenario end + 120)')
+    _add_scenario_arguments(replay)
     return parser
+
+
+def _run_one(args: argparse.Namespace, name: str, out: Path,
+             bag: Optional[Path]) -> Dict[str, Any]:
+    """Run a scenario, write its files (and bag); return its summary."""
+    scenario = load_scenario(name, args.model_file, args.set)
+    if bag is not None:
+        offline_bags = _module('herald_sim.bags.offline', 'writing a bag')
+        try:
+            trajectory = offline_bags.run_with_bag(scenario, bag, args.dt, args.integrator)
+        except FileExistsError as error:
+            raise ConfigError(str(bag), '--bag', str(error)) from None
+    else:
+        trajectory = _module('herald_sim.runtime.offline', 'a run').run(
+            scenario, args.dt, args.integrator)
+    run_files = _module('herald_sim.analysis.run_files', 'writing a run')
+    figure = getattr(args, 'figure', False) or args.command == 'runs'
+    return run_files.write_run(trajectory, out, figure=figure)
+
+
+def _command_run(args: argparse.Namespace) -> int:
+    out = args.out if args.out is not None else Path('out') / Path(args.scenario).stem
+    result = _run_one(args, args.scenario, out, args.bag)
+    print(json.dumps(result, indent=2))
+    return EXIT_FAILURE if result['error'] else EXIT_OK
+
+
+def _command_runs(args: argparse.Namespace) -> int:
+    report = _module('herald_sim.analysis.report', 'a report')
+    run_files = _module('herald_sim.analysis.run_files', 'reading a run')
+    tables = _module('herald_sim.analysis.tables', 'the runs table')
+    results = []
+    for i, name in enumerate(PAPER_RUNS, 1):
+        progress(f'[{i}/{len(PAPER_RUNS)}] {name} ...')
+        out = args.out / name
+        bag = args.bags / name if args.bags else None
+        _run_one(args, name, out, bag)
+        result, series = run_files.read_run(out)
+        report.write_report(out, result, series, 'trajectory.csv')
+        results.append(result)
+    config = load_scenario(PAPER_RUNS[0], args.model_file, args.set).config
+    table = tables.runs_table(results) + '\n\n' + tables.statics_text(config)
+    (args.out / 'runs.md').write_text(table + '\n')
+    print(table)
+    print(report.write_runs_report(args.out, results))
+    return EXIT_OK
+
+
+def _command_report(args: argparse.Namespace) -> int:
+    report = _module('herald_sim.analysis.report', 'a report')
+    if (args.run_dir / 'metadata.yaml').is_file():
+        result, series = _module('herald_sim.bags.reader', 'reading a bag').read_bag(
+            args.run_dir)
+        source = 'the bag'
+    else:
+        result, series = _module('herald_sim.analysis.run_files', 'reading a run').read_run(
+            args.run_dir)
+        source = 'trajectory.csv'
+    print(report.write_report(args.run_dir, result, series, source))
+    return EXIT_OK
+
+
+def _command_replay(args: argparse.Namespace) -> int:
+    replay = _module('herald_sim.bags.replay', 'herald-sim replay')
+    return replay.replay(args.scenario, args.bag, args.realtime, args.set, args.rate_hz,
+                         args.substeps, args.model_file, args.compression,
+                         timeout_s=args.timeout)
+
+
+COMMANDS = {'run': _command_run, 'runs': _command_runs, 'report': _command_report,
+            'replay': _command_replay}
 
 
 def main(argv: Optional[List[str]] = None) -> int:
     """Run the command line; return the exit code."""
     args = build_parser().parse_args(argv)
     try:
-        if args.command == 'run':
-            if args.out is None:
-                args.out = str(Path('out') / Path(args.scenario).stem)
-            result = _run_one(args, args.scenario)
-            print(json.dumps(result, indent=2))
-        elif args.command == 'runs':
-            from herald_sim.report import progress
-            results = []
-            for i, name in enumerate(PAPER_RUNS, 1):
-                progress(f'[{i}/{len(PAPER_RUNS)}] {name} ...')
-                results.append(_run_one(args, name))
-            table = runs_table(results) + '\n\n' + statics_text(
-                load_scenario(PAPER_RUNS[0], args.model_file, args.set).config)
-            Path(args.out, 'runs.md').write_text(table + '\n')
-            print(table)
-            from herald_sim.report import write_runs_report
-            print(write_runs_report(Path(args.out), results))
-        elif args.command == 'report':
-            from herald_sim.report import write_report
-            print(write_report(args.run_dir))
-        else:
-            from herald_sim.replay import replay_from_args
-            return replay_from_args(args)
+        return COMMANDS[args.command](args)
+    except MissingDependency as error:
+        print(f'herald-sim {args.command}: error: {error}', file=sys.stderr)
+        return EXIT_FAILURE
     except (ConfigError, FileNotFoundError) as error:
-        print(f'herald-sim: error: {error}', file=sys.stderr)
-        return 2
-    return 0
+        print(f'herald-sim {args.command}: error: {error}', file=sys.stderr)
+        return EXIT_USAGE
 
 
 if __name__ == '__main__':

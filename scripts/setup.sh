@@ -5,7 +5,7 @@
 # itself as an editable install.
 #
 # Idempotent: when .venv already matches the current requirements.txt,
-# constraints.txt, setup.py, setup.cfg and this script (a hash stamp in
+# constraints.txt, setup.py, setup.cfg, package.xml and this script (a hash stamp in
 # .venv), it does nothing and returns within a second.
 #
 # Environment:
@@ -25,7 +25,7 @@ cd "$ROOT"
 
 stamp_hash() {
     # The inputs that decide what is installed into the venv.
-    cat requirements.txt constraints.txt setup.py setup.cfg \
+    cat requirements.txt constraints.txt setup.py setup.cfg package.xml \
         "$ROOT/scripts/setup.sh" | sha256sum | cut -d' ' -f1
 }
 

@@ -2,7 +2,9 @@
 Bags: the offline path writes the live path's bag; every message decodes; 3-D is sound.
 
 One live replay of ``accident1987`` (real node subprocesses in a private domain, with
-the timeline's throttle and helm commands) and one offline bag of the same scenario.
+the timeline's throttle and helm commands) and one offline bag of the same scenario
+at the same step, computed once with its trajectory.  The finer properties of the
+tick schedule are unit tests of the run loop (test_runtime.py).
 """
 
 import json
@@ -10,11 +12,11 @@ import math
 from pathlib import Path
 import random
 
-from herald_sim.analysis import FIELDS
-from herald_sim.replay import replay
-from herald_sim.resources import config_dir
-from herald_sim.ros.offline_bag import write_offline_bag
-from herald_sim.scene import mesh_volume_m3
+from herald_sim.analysis.channel import FIELDS
+from herald_sim.bags.offline import run_with_bag
+from herald_sim.bags.replay import replay
+from herald_sim.config import config_dir, load_scenario
+from herald_sim.display.scene import mesh_volume_m3
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 import numpy as np
@@ -43,7 +45,7 @@ def bags(tmp_path_factory):
     root = tmp_path_factory.mktemp('bags')
     live, offline = root / 'live', root / 'offline'
     assert replay(SCENARIO, live, domain_id=random.randrange(40, 100)) == 0
-    write_offline_bag(SCENARIO, offline)
+    run_with_bag(load_scenario(SCENARIO), offline, dt_s=1 / 50)
     return live, offline
 
 
@@ -71,6 +73,7 @@ def test_offline_bag_has_the_live_topics_types_and_counts(decoded):
     assert {t: (kind, len(msgs)) for t, (kind, msgs) in live.items()} == \
         {t: (kind, len(msgs)) for t, (kind, msgs) in offline.items()}
     assert {'/tf', '/markers', '/analysis', '/odom', '/scenario/events'} <= set(live)
+    assert len(live['/scenario/events'][1]) == 7  # start, four entries, capsize, end
 
 
 def test_offline_bag_decodes_to_the_live_values(decoded):
@@ -86,8 +89,7 @@ def test_offline_bag_decodes_to_the_live_values(decoded):
                                             if kv.key != 'real-time factor']
                 live_msg.status[0].message = off_msg.status[0].message
             a, b = values(live_msg), values(off_msg)
-            if topic != '/scenario/events':
-                assert live_ns == off_ns, topic
+            assert live_ns == off_ns, topic
             assert len(a) == len(b), topic
             for x, y in zip(a, b):
                 if isinstance(x, float):
@@ -163,11 +165,14 @@ def test_layout_names_only_topics_the_bags_contain(decoded):
     assert analysis.layout.dim[0].label.split(',') == list(FIELDS)
 
 
-def test_bag_metadata_carries_the_scenario(bags):
-    """custom_data in metadata.yaml names the scenario, its options and the model version."""
+def test_bag_metadata_carries_the_resolved_setup(bags):
+    """custom_data in metadata.yaml holds the scenario's resolved setup and model version."""
     for bag in bags:
         info = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
         custom = info['custom_data']
         assert custom['herald_sim.scenario'] == SCENARIO
-        assert json.loads(custom['herald_sim.model_options'])['water_formula'] == 'eq16'
+        setup = json.loads(custom['herald_sim.scenario_setup'])
+        assert setup['model']['options']['water_formula'] == 'eq16'
+        assert setup['model']['ship']['mass_t'] == 8600.0  # MODEL.md §5.1
+        assert setup['initial']['speed_kn'] == 2.0
         assert custom['herald_sim.model_version']

@@ -3,13 +3,13 @@
 import math
 from typing import Callable, Dict, List, Tuple
 
+from herald_sim.display.water_mesh import water_polyhedron_triangles
 from herald_sim.model.box_deck import (
     BoxDeck,
     DEFAULT_DECK,
     DEFAULT_TAN_TRIM,
     heeling_lever_m,
     water_body,
-    water_polyhedron_triangles,
     WaterBody,
 )
 from hypothesis import given, settings

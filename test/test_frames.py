@@ -2,7 +2,7 @@
 
 import math
 
-from herald_sim import frames
+from herald_sim.ros import frames
 from hypothesis import given
 from hypothesis import strategies as st
 import numpy as np

@@ -15,8 +15,8 @@ without the MMG inflow term, so both settings of ``rudder_inflow`` are checked.
 """
 
 from herald_sim.config import load_scenario
-from herald_sim.model import trajectory
-from herald_sim.model.dynamics import PHI, R
+from herald_sim.model.dynamics import PHI, R, U, V
+from herald_sim.runtime.offline import run
 import numpy as np
 import pytest
 
@@ -61,13 +61,14 @@ def turns(tmp_path_factory):
                 scenario = load_scenario(str(path), overrides=overrides)
                 assert scenario.ingress == ()
                 assert scenario.initial.water_kg == 0.0
-                traj = trajectory.run(scenario, dt_s=DT_S)
+                traj = run(scenario, dt_s=DT_S)
                 last = traj.time_s >= traj.time_s[-1] - AVERAGE_S
                 rate = traj.states[last, R]
                 rows.append({
                     'capsized': traj.capsized,
                     't_end_s': float(traj.time_s[-1]),
-                    'radius_m': float(np.mean(traj.speed_m_s[last] / rate)),
+                    'radius_m': float(np.mean(
+                        np.hypot(traj.states[last, U], traj.states[last, V]) / rate)),
                     'rate_change': float(np.ptp(rate) / abs(np.mean(rate))),
                     'rate_min': float(rate.min()),
                     'steady_heel_deg': float(np.degrees(np.mean(traj.states[last, PHI]))),

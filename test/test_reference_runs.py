@@ -15,12 +15,14 @@ Heel is reported, as in the paper, as a magnitude to port (-phi).
 
 import math
 
+from herald_sim.analysis.series import RunSeries
+from herald_sim.analysis.summary import summarise
 from herald_sim.config import load_scenario
-from herald_sim.model import trajectory
 from herald_sim.model.deck_water import DeckWater
-from herald_sim.model.dynamics import MW, P, PHI, PSI, R
+from herald_sim.model.dynamics import MW, P, PHI, PSI, R, U, V
 from herald_sim.model.hydrostatics import gz_m
 from herald_sim.model.units import TONNE_KG
+from herald_sim.runtime.offline import run
 import numpy as np
 import pytest
 from scipy.optimize import brentq, minimize_scalar
@@ -56,8 +58,8 @@ _CACHE = {}
 def run_default(name):
     """Return (trajectory, summary) of a paper run with the defaults, run once."""
     if name not in _CACHE:
-        traj = trajectory.run(load_scenario(name), dt_s=DT_S)
-        _CACHE[name] = (traj, trajectory.summary(traj))
+        traj = run(load_scenario(name), dt_s=DT_S)
+        _CACHE[name] = (traj, summarise(RunSeries.from_trajectory(traj)))
     return _CACHE[name]
 
 
@@ -125,8 +127,8 @@ def test_run2_time_history(row):
     ship = traj.scenario.config.ship
     w_gm = ship.weight_n * ship.gm_m
     # The table prints one decimal (r two): bands of a few units of the last digit.
-    assert traj.speed_m_s[i] / KNOT_M_S == pytest.approx(speed_kn, abs=0.2)
-    assert math.degrees(traj.drift_rad[i]) == pytest.approx(drift, abs=0.3)
+    assert math.hypot(state[U], state[V]) / KNOT_M_S == pytest.approx(speed_kn, abs=0.2)
+    assert math.degrees(math.atan2(-state[V], state[U])) == pytest.approx(drift, abs=0.3)
     assert math.degrees(state[R]) == pytest.approx(r_deg_s, abs=0.05)
     assert -math.degrees(state[PHI]) == pytest.approx(heel, abs=0.5)
     assert math.degrees(state[PSI]) == pytest.approx(turned, abs=1.0)
@@ -149,7 +151,7 @@ def test_run2_heel_pause():
     """Run 2 pauses in its heeling at 18-20 deg for about 7 s before capsizing (§9)."""
     traj, result = run_default('run02')
     heel = heel_deg(traj)
-    # Independent of trajectory.heel_pause: the heel stays within 16.5-20.7 deg over
+    # Independent of summary.heel_pause_of: the heel stays within 16.5-20.7 deg over
     # 9-16 s (first peak 20.4 deg at 10 s, trough 16.9 deg at 16 s) ...
     window = (traj.time_s >= 9.0) & (traj.time_s <= 16.0)
     assert heel[window].min() > 16.5

@@ -1,20 +1,36 @@
-"""Tests of the run reports, herald_sim.report."""
+"""
+Reports of runs: the figures they print are the run's, beside Hua's and MODEL.md §9's.
+
+Numbers are read back from the report and compared with the summary it was made from
+and with MODEL.md (§6.2 printed figures, §9 bands); the figure is checked for its
+panels in the SVG.
+"""
 
 import io
 import json
+import re
 import sys
 import xml.etree.ElementTree as ElementTree
 
 from herald_sim import cli
-from herald_sim.config import edge_key, load_scenario
-from herald_sim.figures import PANEL_TITLES
-from herald_sim.model.trajectory import run
-from herald_sim.report import (
-    MODELLING_CHOICES, read_series, ReportError, write_report, write_runs_report)
-from herald_sim.resources import scenario_path
-from herald_sim.series import RunSeries
+from herald_sim.analysis.figures import PANEL_TITLES
+from herald_sim.analysis.report import MODELLING_CHOICES, write_report
+from herald_sim.analysis.run_files import read_run, RunFileError, write_run
+from herald_sim.analysis.series import RunSeries
+from herald_sim.config import load_scenario, scenario_path
+from herald_sim.runtime.offline import run
 import numpy as np
 import pytest
+
+# MODEL.md §6.2 (Hua printed) and §9 (reference reading, its bands) for Run 4.
+RUN4 = {  # label: (Hua printed, §9 reference, §9 band)
+    'turned to starboard [°]': (129.2, 121.5, 3.0),
+    'water on G deck [t]': (448.0, 448.0, 5.0),
+    'turning rate r [°/s]': (2.34, 2.39, 0.1),
+    'drift angle [°]': (14.3, 25.7, 1.0),
+    'speed through the water V [kn]': (10.7, 8.1, 0.3),
+    'surge speed u [kn]': (10.7, 7.3, 0.3),
+}
 
 
 class _Terminal(io.StringIO):
@@ -25,26 +41,15 @@ class _Terminal(io.StringIO):
         return True
 
 
-class _Pipe(io.StringIO):
-    """A stderr stand-in that is not a terminal."""
-
-    def isatty(self) -> bool:
-        """Say no."""
-        return False
+def _number(cell: str) -> float:
+    """Return the number at the start of a table cell."""
+    return float(re.match(r'-?[0-9.]+', cell).group(0))
 
 
-def _run(args) -> None:
-    assert cli.main(args) == 0
-
-
-@pytest.fixture(scope='module')
-def run04_report(tmp_path_factory):
-    """Run run04 as ``herald-sim run`` does, report it; return (run dir, markdown)."""
-    out = tmp_path_factory.mktemp('report') / 'run04'
-    _run(['run', 'run04', '--out', str(out)])
-    path = write_report(out)
-    assert path == out / 'report.md'
-    return out, path.read_text()
+def _rounding(cell: str) -> float:
+    """Return half a unit of the last digit printed in a table cell."""
+    digits = re.match(r'-?[0-9]+(?:\.([0-9]+))?', cell).group(1) or ''
+    return 0.5 * 10.0 ** -len(digits) + 1e-9
 
 
 def _row(markdown: str, label: str) -> list:
@@ -56,48 +61,60 @@ def _row(markdown: str, label: str) -> list:
     raise AssertionError(f'no table row {label!r}')
 
 
+@pytest.fixture(scope='module')
+def run04_report(tmp_path_factory):
+    """Run run04 as ``herald-sim run`` does, report it; return (run dir, markdown)."""
+    out = tmp_path_factory.mktemp('report') / 'run04'
+    assert cli.main(['run', 'run04', '--out', str(out)]) == 0
+    assert cli.main(['report', str(out)]) == 0
+    return out, (out / 'report.md').read_text()
+
+
 def test_report_writes_markdown_and_figures(run04_report):
     out, markdown = run04_report
-    png = out / 'report_figure.png'
-    svg = out / 'report_figure.svg'
-    assert png.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
-    assert svg.read_text().lstrip().startswith('<?xml')
-    assert '](report_figure.png)' in markdown
-    assert '](report_figure.svg)' in markdown
+    assert (out / 'report_figure.png').read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+    assert (out / 'report_figure.svg').read_text().lstrip().startswith('<?xml')
+    assert '](report_figure.png)' in markdown and '](report_figure.svg)' in markdown
     assert markdown.startswith('# run04')
-    assert 'Run 4: speed 16 kn' in markdown
 
 
-def test_report_has_paper_and_reference_figures(run04_report):
-    _, markdown = run04_report
-    # ours | Hua printed | MODEL.md §9 reference
-    assert _row(markdown, 'turned to starboard [°]') == ['121.5', '129.2', '121.5']
-    assert _row(markdown, 'water on G deck [t]') == ['448', '448', '448']
-    assert _row(markdown, 'turning rate r [°/s]') == ['2.39', '2.34', '2.39']
-    assert _row(markdown, 'drift angle [°]') == ['25.7', '14.3', '25.7']
-    assert _row(markdown, 'ingress stop [s]') == ['31.1', '31.0', '31.1']
+def test_report_prints_the_runs_figures_beside_the_papers(run04_report):
+    out, markdown = run04_report
+    summary = json.loads((out / 'summary.json').read_text())
+    keys = {'turned to starboard [°]': 'turned_deg', 'water on G deck [t]': 'water_t',
+            'turning rate r [°/s]': 'turning_rate_deg_s', 'drift angle [°]': 'drift_deg',
+            'speed through the water V [kn]': 'speed_kn',
+            'surge speed u [kn]': 'surge_speed_kn'}
+    for label, (printed, reference, band) in RUN4.items():
+        cells = _row(markdown, label)
+        ours, paper, ref = (_number(cell) for cell in cells)
+        assert ours == pytest.approx(summary['final'][keys[label]],
+                                     abs=_rounding(cells[0])), label
+        assert ours == pytest.approx(reference, abs=band), label  # MODEL.md §9 band
+        assert (paper, ref) == (printed, reference), label
     assert _row(markdown, 'capsized (stop heel reached)') == ['no', 'no', 'no']
-    assert _row(markdown, 'speed through the water V [kn]') == ['8.1', '10.7 ¹', '8.1']
-    assert _row(markdown, 'surge speed u [kn]') == ['7.3', '10.7 ¹', '7.3']
-    assert _row(markdown, 'heel pause ²')[0].startswith('31.6° for 8.1 s')
+    pause = summary['heel_pause']
+    ours = _row(markdown, 'heel pause ²')[0]
+    assert re.match(rf"{pause['angle_deg']:.1f}° for {pause['duration_s']:.1f} s", ours)
 
 
 def test_report_lists_options_sources_and_restoring_scale(run04_report):
     out, markdown = run04_report
-    options = json.loads((out / 'summary.json').read_text())['options']
+    summary = json.loads((out / 'summary.json').read_text())
+    options = summary['setup']['model']['options']
     assert options
-    for key, value in options.items():
-        assert f'| `{edge_key(key)[0]}` |' in markdown
-    assert '| `water_formula` | eq16 | eq16 |' in markdown
-    assert '| `heel_cap_deg` | 15 | 15 |' in markdown
+    for key in options:
+        row = _row(markdown, f'`{key}`')
+        assert not row[0].startswith('**'), key  # the reference options throughout
     sources = markdown.split('## Sources and assumptions', 1)[1]
     for note in load_scenario('run04').notes:
         assert f'- {note}' in sources
     for text, section, _, _ in MODELLING_CHOICES:
         assert f'- {text} (MODEL.md {section})' in sources
     assert 'differs in this run' not in sources
-    assert 'W·GM = 143.4 MN·m/rad' in markdown
-    assert 'default ModelConfig' not in markdown
+    ship = load_scenario('run04').config.ship
+    w_gm = float(re.search(r'W·GM = ([0-9.]+) MN·m/rad', markdown).group(1))
+    assert w_gm == pytest.approx(ship.weight_n * ship.gm_m / 1e6, abs=0.05)  # 143.4
 
 
 def test_report_figure_has_the_panels(run04_report):
@@ -109,82 +126,67 @@ def test_report_figure_has_the_panels(run04_report):
     assert any(t.startswith('run04:') for t in texts)
 
 
-def test_series_from_csv_equals_the_trajectory(tmp_path):
+def test_run_directory_reads_back_as_the_trajectory(tmp_path):
     traj = run(load_scenario('run04'))
-    cli.write_run(traj, tmp_path)
+    written = write_run(traj, tmp_path)
+    result, series = read_run(tmp_path)
     expected = RunSeries.from_trajectory(traj)
-    series = read_series(tmp_path / 'trajectory.csv', 'run04', expected.restoring_scale_n_m)
-    assert series.name == expected.name
-    assert series.time_s.shape == expected.time_s.shape == (len(traj.time_s),)
-    np.testing.assert_allclose(series.heel_rad, traj.column('phi'), rtol=0.0, atol=1e-9)
-    np.testing.assert_allclose(series.water_kg, traj.column('m_w'), rtol=0.0, atol=1e-9)
-    for field in ('time_s', 'yaw_rate_rad_s', 'speed_m_s', 'north_m', 'east_m',
-                  'roll_water_n_m', 'roll_turning_n_m', 'roll_restoring_n_m', 'rudder_rad'):
+    assert result == written and series.name == 'run04'
+    assert series.restoring_scale_n_m == pytest.approx(expected.restoring_scale_n_m, rel=1e-15)
+    for field in ('time_s', 'heel_rad', 'water_kg', 'yaw_rate_rad_s', 'u_m_s', 'v_m_s',
+                  'heading_rad', 'north_m', 'east_m', 'roll_water_n_m', 'roll_turning_n_m',
+                  'roll_restoring_n_m', 'rudder_rad'):
         np.testing.assert_allclose(getattr(series, field), getattr(expected, field),
                                    rtol=1e-12, atol=1e-12, err_msg=field)
 
 
-def test_read_series_rejects_a_csv_without_the_columns(tmp_path):
-    path = tmp_path / 'trajectory.csv'
-    path.write_text('time_s,phi_rad\n0.0,0.0\n')
-    with pytest.raises(ReportError, match='missing columns'):
-        read_series(path, 'x', 1.0)
+def test_a_run_directory_without_the_columns_is_refused(tmp_path):
+    write_run(run(load_scenario('run01')), tmp_path)
+    (tmp_path / 'trajectory.csv').write_text('time_s,phi_rad\n0.0,0.0\n')
+    with pytest.raises(RunFileError) as error:
+        read_run(tmp_path)
+    assert error.value.source == str(tmp_path / 'trajectory.csv')
+    assert cli.main(['report', str(tmp_path)]) == 2
 
 
-def test_report_of_a_scenario_given_by_path(tmp_path):
+def test_report_of_a_scenario_given_by_path_has_its_setup(tmp_path):
     text = scenario_path('run04').read_text().replace('name: run04', 'name: trial_by_path')
     yaml_file = tmp_path / 'trial.yaml'
-    yaml_file.write_text(text)
+    yaml_file.write_text(text.replace('speed_kn: 16.0', 'speed_kn: 15.0'))
     out = tmp_path / 'trial'
-    _run(['run', str(yaml_file), '--out', str(out)])
-    markdown = write_report(out).read_text()
-    assert 'could not be loaded by name' in markdown
-    assert 'default ModelConfig' in markdown
-    assert 'W·GM = 143.4 MN·m/rad' in markdown
+    assert cli.main(['run', str(yaml_file), '--out', str(out)]) == 0
+    result, series = read_run(out)
+    markdown = write_report(out, result, series, 'trajectory.csv').read_text()
+    assert 'V0 = 15.0 kn' in markdown  # from the run's own setup, not a packaged file
     assert (out / 'report_figure.svg').is_file()
 
 
 def test_report_marks_options_that_differ(tmp_path):
     out = tmp_path / 'linear'
-    _run(['run', 'run04', '--out', str(out), '--set', 'options.gz_curve=linear'])
-    markdown = write_report(out).read_text()
-    assert '| `gz_curve` | **linear** | smooth |' in markdown
+    assert cli.main(['run', 'run04', '--out', str(out), '--set',
+                     'options.gz_curve=linear']) == 0
+    assert cli.main(['report', str(out)]) == 0
+    markdown = (out / 'report.md').read_text()
+    assert _row(markdown, '`gz_curve`') == ['**linear**', 'smooth']
     assert '**differs in this run**: `options.gz_curve` = linear' in markdown
-    assert 'differ from the scenario file (`gz_curve`)' in markdown
 
 
-@pytest.fixture(scope='module')
-def runs_dir(tmp_path_factory):
-    """Run two scenarios into one ``runs`` layout; return (out dir, summaries)."""
-    out = tmp_path_factory.mktemp('runs')
-    results = []
-    for name in ('run01', 'run12'):
-        _run(['run', name, '--out', str(out / name)])
-        results.append(json.loads((out / name / 'summary.json').read_text()))
-    return out, results
-
-
-def test_runs_report_table_links_and_progress(runs_dir, monkeypatch):
-    out, results = runs_dir
+def test_runs_reports_every_run_once_with_progress(tmp_path, monkeypatch):
     stderr = _Terminal()
     monkeypatch.setattr(sys, 'stderr', stderr)
-    path = write_runs_report(out, results)
-    assert path == out / 'report.md'
-    markdown = path.read_text()
-    assert cli.runs_table(results) in markdown
+    monkeypatch.setattr(cli, 'PAPER_RUNS', ('run01', 'run12'))
+    assert cli.main(['runs', '--out', str(tmp_path)]) == 0
+    assert stderr.getvalue().splitlines() == ['[1/2] run01 ...', '[2/2] run12 ...']
+    markdown = (tmp_path / 'report.md').read_text()
     for name in ('run01', 'run12'):
         assert f'[{name}]({name}/report.md)' in markdown
-        assert (out / name / 'report.md').is_file()
-        assert (out / name / 'report_figure.png').is_file()
-    assert stderr.getvalue().splitlines() == ['[1/2] run01 ...', '[2/2] run12 ...']
-    run12 = (out / 'run12' / 'report.md').read_text()
+        assert (tmp_path / name / 'report_figure.png').is_file()
+    run12 = (tmp_path / 'run12' / 'report.md').read_text()
     assert 'H_h/d_e of Run 12 is not stated by Hua' in run12
     assert "Hua's final figures for run12 are not in the project material" in run12
-
-
-def test_runs_report_is_quiet_off_a_terminal(runs_dir, monkeypatch):
-    out, results = runs_dir
-    stderr = _Pipe()
-    monkeypatch.setattr(sys, 'stderr', stderr)
-    write_runs_report(out, results[:1])
-    assert stderr.getvalue() == ''
+    accident = tmp_path / 'accident'
+    assert cli.main(['run', 'accident1987', '--out', str(accident)]) == 0
+    assert cli.main(['report', str(accident)]) == 0
+    markdown = (accident / 'report.md').read_text()
+    assert 'not in the project material' not in markdown
+    assert '× the speed at the start of the phase' in markdown

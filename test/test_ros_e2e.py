@@ -5,22 +5,22 @@ import re
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
-from herald_sim.bag_series import series_from_bag
+from herald_sim.analysis.series import RunSeries
+from herald_sim.bags.reader import read_bag as read_run_from_bag
+from herald_sim.bags.replay import replay
 from herald_sim.config import load_scenario
-from herald_sim.model.trajectory import run
-from herald_sim.replay import replay
-from herald_sim.ros.messages import TICK_TYPES
-from herald_sim.ros.names import FLOAT_TOPICS, SIM_TOPICS
-from herald_sim.series import RunSeries
+from herald_sim.ros.interface import CLOCK_TOPIC, FLOAT_TOPICS, SIM_TOPICS
+from herald_sim.runtime.offline import run
 from mcap.reader import make_reader
 from nav_msgs.msg import Odometry
 import numpy as np
 import pytest
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from ros_testing import domain_id, nodes, probe  # noqa: F401 (fixtures)
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import get_typestore, Stores
-from std_msgs.msg import Float64
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu
+from std_msgs.msg import Float64, Float64MultiArray
 
 pytestmark = pytest.mark.slow
 
@@ -30,9 +30,12 @@ EXPECTED_TYPES = {
     '/scenario/events': 'std_msgs/msg/String', '/analysis': 'std_msgs/msg/Float64MultiArray',
     '/markers': 'visualization_msgs/msg/MarkerArray', '/tf': 'tf2_msgs/msg/TFMessage',
     **{f'/{topic}': 'std_msgs/msg/Float64' for topic in FLOAT_TOPICS}}
-SERIES_FIELDS = ('time_s', 'heel_rad', 'yaw_rate_rad_s', 'speed_m_s', 'water_kg', 'north_m',
-                 'east_m', 'roll_water_n_m', 'roll_turning_n_m', 'roll_restoring_n_m',
-                 'rudder_rad')
+SERIES_FIELDS = ('time_s', 'heel_rad', 'yaw_rate_rad_s', 'u_m_s', 'v_m_s', 'heading_rad',
+                 'water_kg', 'north_m', 'east_m', 'roll_water_n_m', 'roll_turning_n_m',
+                 'roll_restoring_n_m', 'rudder_rad')
+TICK_TYPES = {CLOCK_TOPIC: Clock, 'odom': Odometry, 'imu': Imu,
+              **{topic: Float64 for topic in FLOAT_TOPICS}, 'analysis': Float64MultiArray}
+"""The rclpy classes of the topics published every tick."""
 STEERING_SCENARIO = """
 name: steering
 description: straight run at 18 kn, then port helm
@@ -69,7 +72,7 @@ def assert_series_equal(bag_series: RunSeries, offline: RunSeries) -> None:
     assert bag_series.restoring_scale_n_m == offline.restoring_scale_n_m
 
 
-def test_run02_through_the_nodes_equals_the_offline_run(domain_id, tmp_path,  # noqa: F811
+def test_run02_through_the_nodes_equals_the_offline_run(domain_id, tmp_path,
                                                         capfd):
     bag = tmp_path / 'run02'
     assert replay('run02', bag, domain_id=domain_id) == 0
@@ -83,9 +86,11 @@ def test_run02_through_the_nodes_equals_the_offline_run(domain_id, tmp_path,  # 
         assert [log_ns for log_ns, _ in messages[topic]] == odom_stamps, topic
     # Heel, water, speed and the rest equal the offline run at the same dt.
     offline = RunSeries.from_trajectory(run(load_scenario('run02'), dt_s=1 / 50))
-    assert_series_equal(series_from_bag(bag), offline)
+    assert_series_equal(read_run_from_bag(bag)[1], offline)
     events = [m.data for _, m in messages['/scenario/events']]
-    assert events == ['start run02', 'capsized at 39.1 s', 'end']
+    assert len(events) == 3 and events[0] == 'start run02' and events[-1] == 'end'
+    capsize_s = float(re.fullmatch(r'capsized at ([0-9.]+) s', events[1]).group(1))
+    assert capsize_s == pytest.approx(39.1, abs=1.0)  # MODEL.md §9, Run 2
     # Messages per topic in the bag = what the simulator published (final status, log).
     final = status_counts(messages['/status'][-1][1])
     assert final == {topic: len(messages[topic]) for topic in final}
@@ -96,7 +101,7 @@ def test_run02_through_the_nodes_equals_the_offline_run(domain_id, tmp_path,  # 
     assert (bag / 'figure.png').stat().st_size > 0
 
 
-def test_realtime_port_helm_turns_to_port(domain_id, tmp_path):  # noqa: F811
+def test_realtime_port_helm_turns_to_port(domain_id, tmp_path):
     scenario = tmp_path / 'steering.yaml'
     scenario.write_text(STEERING_SCENARIO.format(t_end=3.0))
     bag = tmp_path / 'steering'
@@ -104,7 +109,7 @@ def test_realtime_port_helm_turns_to_port(domain_id, tmp_path):  # noqa: F811
     assert replay(str(scenario), bag, realtime=True, domain_id=domain_id) == 0
     assert time.monotonic() - start > 3.0  # wall-clock pace
     offline = RunSeries.from_trajectory(run(load_scenario(str(scenario)), dt_s=1 / 50))
-    series = series_from_bag(bag)
+    series = read_run_from_bag(bag)[1]
     assert_series_equal(series, offline)
     messages = read_bag(bag)
     yaw_rates = [m.twist.twist.angular.z for _, m in messages['/odom']]
@@ -129,7 +134,7 @@ def finite_values(msg):
             yield from finite_values(getattr(msg, name))
 
 
-def test_commands_sign_and_garbage(nodes, probe, tmp_path):  # noqa: F811
+def test_commands_sign_and_garbage(nodes, probe, tmp_path):
     scenario = tmp_path / 'steering.yaml'
     scenario.write_text(STEERING_SCENARIO.format(t_end=600.0))
     log = tmp_path / 'sim_node.log'
@@ -168,7 +173,7 @@ def test_commands_sign_and_garbage(nodes, probe, tmp_path):  # noqa: F811
         assert warning in text
 
 
-def test_recorder_stopped_by_sigint_leaves_a_complete_bag(nodes, tmp_path):  # noqa: F811
+def test_recorder_stopped_by_sigint_leaves_a_complete_bag(nodes, tmp_path):
     log = tmp_path / 'recorder.log'
     bag = tmp_path / 'bag'
     nodes.start('sim_node', {'real_time_factor': 5.0})

@@ -4,12 +4,11 @@ import subprocess
 import sys
 
 from diagnostic_msgs.msg import DiagnosticArray
-from herald_sim.replay import replay, ros_environment
+from herald_sim.bags.replay import replay, ros_environment
 from herald_sim.ros.messages import status_values
 from rcl_interfaces.srv import SetParameters, SetParametersAtomically
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from ros_testing import domain_id, nodes, probe  # noqa: F401 (fixtures)
 from std_srvs.srv import SetBool, Trigger
 
 STARTUP_TIMEOUT_S = 60.0
@@ -23,7 +22,7 @@ def run_node(node: str, domain: int, *arguments: str) -> subprocess.CompletedPro
         timeout=STARTUP_TIMEOUT_S)
 
 
-def test_sim_rejects_bad_parameters_at_start(domain_id):  # noqa: F811
+def test_sim_rejects_bad_parameters_at_start(domain_id):
     cases = {('-p', 'rate_hz:=-5.0'): 'rate_hz',
              ('-p', 'scenario:=nonexistent'): 'nonexistent',
              ('-p', "overrides:=['options.water_formula=banana']"): 'banana',
@@ -35,7 +34,7 @@ def test_sim_rejects_bad_parameters_at_start(domain_id):  # noqa: F811
         assert reason in result.stderr
 
 
-def test_player_and_recorder_reject_bad_configuration(domain_id, tmp_path):  # noqa: F811
+def test_player_and_recorder_reject_bad_configuration(domain_id, tmp_path):
     result = run_node('scenario_player', domain_id, '-p', 'scenario:=nonexistent')
     assert result.returncode == 2 and 'nonexistent' in result.stderr
     result = run_node('recorder', domain_id, '-p', f'output:={tmp_path}')
@@ -45,14 +44,14 @@ def test_player_and_recorder_reject_bad_configuration(domain_id, tmp_path):  # n
     assert result.returncode == 2 and 'lz4' in result.stderr
 
 
-def _set(probe, service: str, **values):  # noqa: F811
+def _set(probe, service: str, **values):
     client = probe.node.create_client(SetParameters, service)
     request = SetParameters.Request(parameters=[
         Parameter(name, value=value).to_parameter_msg() for name, value in values.items()])
     return probe.call(client, request).results
 
 
-def test_sim_parameters_are_validated_and_applied_whole(nodes, probe):  # noqa: F811
+def test_sim_parameters_are_validated_and_applied_whole(nodes, probe):
     nodes.start('sim_node', {'start_paused': True})
     statuses = []
     probe.node.create_subscription(DiagnosticArray, 'status',
@@ -80,8 +79,9 @@ def test_sim_parameters_are_validated_and_applied_whole(nodes, probe):  # noqa: 
     assert all(result.successful for result in results)
     pause = probe.node.create_client(SetBool, 'pause')
     assert probe.call(pause, SetBool.Request(data=False)).success
-    probe.spin_until(lambda: statuses and statuses[-1]['scenario'] == 'run04',
-                     what='a status of run04')
+    probe.spin_until(lambda: statuses and statuses[-1]['scenario'] == 'run04'
+                     and float(statuses[-1]['model time s']) >= 1.0,
+                     what='a status of run04 at 1 s')
     assert probe.call(pause, SetBool.Request(data=True)).success
     probe.spin_until(lambda: statuses[-1]['paused'] == 'true', what='the final status')
     final = dict(statuses[-1])

@@ -2,9 +2,9 @@
 
 import math
 
-from herald_sim.model.particulars import ShipParticulars
-from herald_sim.scene import (
+from herald_sim.display.scene import (
     deck_height_above_g_m, hull_blocks, mesh_volume_m3, water_triangles)
+from herald_sim.model.particulars import ShipParticulars
 import numpy as np
 import pytest
 

@@ -12,11 +12,11 @@ import dataclasses
 import math
 
 from herald_sim.config import load_scenario
-from herald_sim.model import trajectory
 from herald_sim.model.deck_water import DeckWater
 from herald_sim.model.dynamics import MW, P, PHI
 from herald_sim.model.hydrostatics import gz_m
 from herald_sim.model.particulars import ModelConfig
+from herald_sim.runtime.offline import run
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import numpy as np
@@ -201,7 +201,7 @@ def test_restoring_curve():
 def test_run1_settles_at_the_static_heel():
     """Run 1 run to 120 s settles at the static heel of its 600 t within 0.2 deg."""
     scenario = load_scenario('run01', overrides=['t_end_s=120'])
-    traj = trajectory.run(scenario, dt_s=0.05)
+    traj = run(scenario, dt_s=0.05)
     final = traj.states[-1]
     assert final[MW] / TONNE == pytest.approx(600.0, abs=0.5)
     assert abs(math.degrees(final[P])) < 0.01

@@ -12,11 +12,11 @@ import dataclasses
 import math
 
 from herald_sim.config import load_scenario
-from herald_sim.model import trajectory
 from herald_sim.model.dynamics import Inputs, ShipDynamics, STATE_NAMES
 from herald_sim.model.particulars import ModelConfig
 from herald_sim.model.simulation import Command, IngressPhase, InitialState
 from herald_sim.model.units import knots_to_m_s
+from herald_sim.runtime.offline import run
 import numpy as np
 import pytest
 
@@ -60,8 +60,8 @@ def test_mirrored_initial_conditions_give_mirrored_trajectory(case):
     scenario = load_scenario(name, overrides=overrides)
     if timeline:
         scenario = dataclasses.replace(scenario, timeline=timeline)
-    original = trajectory.run(scenario, dt_s=0.05, integrator=integrator)
-    mirror = trajectory.run(mirrored(scenario), dt_s=0.05, integrator=integrator)
+    original = run(scenario, dt_s=0.05, integrator=integrator)
+    mirror = run(mirrored(scenario), dt_s=0.05, integrator=integrator)
     assert original.capsized == mirror.capsized
     assert original.time_s.shape == mirror.time_s.shape
     np.testing.assert_allclose(mirror.time_s, original.time_s, rtol=1e-12, atol=0.0)
@@ -96,8 +96,7 @@ def smooth_segment():
     would not fire before 26 s).  The start is taken from an RK4 run at dt = 1 ms.
     """
     base = load_scenario('run02')
-    lead_in = trajectory.run(dataclasses.replace(base, t_end_s=SEGMENT_START_S),
-                             dt_s=REFERENCE_DT_S)
+    lead_in = run(dataclasses.replace(base, t_end_s=SEGMENT_START_S), dt_s=REFERENCE_DT_S)
     assert lead_in.time_s[-1] == pytest.approx(SEGMENT_START_S, abs=1e-9)
     u, v, r, phi, p, psi, x0, y0, m_w, delta = lead_in.states[-1]
     initial = InitialState(speed_m_s=math.hypot(u, v), drift_rad=math.atan2(-v, u),
@@ -116,12 +115,12 @@ def segment_errors(integrator):
     """Return the scaled end-state errors at STEPS_S against the dt = 1 ms RK4 run."""
     if 'scenario' not in _SEGMENT:
         scenario = smooth_segment()
-        reference = trajectory.run(scenario, dt_s=REFERENCE_DT_S)
+        reference = run(scenario, dt_s=REFERENCE_DT_S)
         heel = np.degrees(np.abs(reference.column('phi')))
         # The stretch really stays inside the smooth region described above.
         assert 2.5 < heel.min() and heel.max() < 23.0
         assert np.all(reference.column('r') > 0.0)
-        assert np.all(reference.drift_rad > 0.0)
+        assert np.all(np.arctan2(-reference.column('v'), reference.column('u')) > 0.0)
         _SEGMENT['scenario'] = scenario
         _SEGMENT['reference'] = reference
     scenario, reference = _SEGMENT['scenario'], _SEGMENT['reference']
@@ -129,7 +128,7 @@ def segment_errors(integrator):
     scale = np.maximum(np.abs(reference.states[:, DYNAMIC]).max(axis=0), 1e-12)
     errors = []
     for dt in STEPS_S:
-        traj = trajectory.run(scenario, dt_s=dt, integrator=integrator)
+        traj = run(scenario, dt_s=dt, integrator=integrator)
         assert traj.time_s[-1] == pytest.approx(SEGMENT_LENGTH_S, abs=1e-9)
         errors.append(float(np.max(np.abs(traj.states[-1, DYNAMIC] - y_ref) / scale)))
     return np.array(errors)
@@ -151,8 +150,8 @@ def test_order_of_convergence(integrator, ratio, order):
 def test_rk4_and_pade_agree_on_capsize_time():
     """RK4 and Pade give the same t(50 deg) for Run 2 at dt = 0.05 s, within 0.1 s."""
     scenario = load_scenario('run02')
-    rk4 = trajectory.run(scenario, dt_s=0.05, integrator='rk4')
-    pade = trajectory.run(scenario, dt_s=0.05, integrator='pade')
+    rk4 = run(scenario, dt_s=0.05, integrator='rk4')
+    pade = run(scenario, dt_s=0.05, integrator='pade')
     assert rk4.capsized and pade.capsized
     assert pade.capsize_time_s == pytest.approx(rk4.capsize_time_s, abs=0.1)
 
@@ -160,8 +159,8 @@ def test_rk4_and_pade_agree_on_capsize_time():
 def test_capsize_time_independent_of_step():
     """RK4's t(50 deg) and turned angle move < 0.1 s and < 0.3 deg from dt 0.01 to 0.1 s."""
     scenario = load_scenario('run02')
-    fine = trajectory.run(scenario, dt_s=0.01)
-    coarse = trajectory.run(scenario, dt_s=0.1)
+    fine = run(scenario, dt_s=0.01)
+    coarse = run(scenario, dt_s=0.1)
     assert fine.capsized and coarse.capsized
     assert abs(fine.capsize_time_s - coarse.capsize_time_s) < 0.1
     turned = [math.degrees(t.column('psi')[-1]) for t in (fine, coarse)]

@@ -3,7 +3,9 @@ Scenario definition and the fixed-step simulator with ingress latch and capsize 
 
 Per step (MODEL.md §7): update the ingress latch, apply the inputs, integrate with
 RK4 or the (1,1) Pade step, and stop when |phi| crosses the stop angle, with the
-state interpolated linearly to the crossing.
+state interpolated linearly to the crossing.  ``Simulator.sample`` is the state at
+one instant with everything derived from it (derivatives, loads, flags): what every
+driver (offline runs, the ROS node, bags) records or publishes.
 """
 
 from dataclasses import dataclass, field
@@ -17,6 +19,12 @@ from herald_sim.model.particulars import ModelConfig
 
 # Per-state floors of the finite-difference steps of the Pade Jacobian.
 JACOBIAN_SCALE = (1.0, 0.1, 1e-3, 1e-3, 1e-3, 1e-2, 1.0, 1.0, 1e3, 1e-3)
+
+TIME_TOLERANCE_S = 1e-6
+"""Two times closer than this are the same instant: timeline entries, ingress phase starts
+and ends, the end time.  Far below any step, far above the rounding of step sums."""
+MAX_STEPS = 10_000_000
+"""Integration steps one run may take (t_end / dt): a bound that keeps every run finite."""
 
 
 @dataclass(frozen=True)
@@ -107,13 +115,33 @@ class Scenario:
                        drift_speed * math.cos(init.heading_rad))
 
 
+@dataclass(frozen=True)
+class Sample:
+    """The simulator at one instant: state, inputs and what follows from them."""
+
+    time_s: float
+    state: Tuple[float, ...]
+    """``dynamics.STATE_NAMES``, SI."""
+    inputs: Inputs
+    """The inputs in force from this instant (commands given at it included)."""
+    derivatives: Tuple[float, ...]
+    loads: Loads
+    ingress_active: bool
+    ingress_stop_s: Optional[float]
+    """When the last ingress phase to stop stopped, if one has."""
+    capsized: bool
+    capsize_time_s: Optional[float]
+    finished: bool
+    """Capsized or at the end time: nothing follows this sample."""
+
+
 class Simulator:
     """
     Stateful fixed-step simulation of one scenario.
 
-    Commands (``set_rudder_command``, ``set_throttle``) take effect from the next
-    step.  After capsize (|phi| >= stop angle) ``step`` does nothing and the state
-    stays at the interpolated crossing.
+    Commands (``apply``, ``set_rudder_command``, ``set_throttle``) take effect from the
+    current instant.  After capsize (|phi| >= stop angle) ``step`` does nothing and the
+    state stays at the interpolated crossing.
     """
 
     def __init__(self, scenario: Scenario, dt_s: float = 0.05, integrator: str = 'rk4') -> None:
@@ -121,6 +149,9 @@ class Simulator:
             raise ValueError(f'integrator {integrator!r}: expected one of {INTEGRATORS}')
         if not (math.isfinite(dt_s) and 0.0 < dt_s <= 0.5):
             raise ValueError(f'dt_s = {dt_s!r}: expected a step in (0, 0.5] s')
+        if scenario.t_end_s / dt_s > MAX_STEPS:
+            raise ValueError(f'{scenario.t_end_s:g} s at dt = {dt_s:g} s would take more than '
+                             f'{MAX_STEPS} steps: use a larger step or a shorter run')
         self.scenario = scenario
         self.dt_s = dt_s
         self.integrator = integrator
@@ -142,6 +173,13 @@ class Simulator:
         self._phase_reference_speed = 0.0
         self._ingress_on = False
         self._update_ingress()
+
+    def apply(self, command: Command) -> None:
+        """Apply a timeline entry's rudder and throttle commands (those it sets)."""
+        if command.rudder_rad is not None:
+            self.set_rudder_command(command.rudder_rad)
+        if command.throttle is not None:
+            self.set_throttle(command.throttle)
 
     def set_rudder_command(self, rudder_rad: float) -> None:
         """Command the rudder angle (rad, starboard helm > 0); saturated at the limit."""
@@ -165,6 +203,13 @@ class Simulator:
         """Return the force and roll-moment breakdown at the current state."""
         return self.dynamics.loads(self.state, self.inputs)
 
+    def sample(self) -> Sample:
+        """Return the current instant: state, inputs, derivatives, loads and flags."""
+        derivatives, loads = self.dynamics.evaluate(self.state, self.inputs)
+        return Sample(self.time_s, tuple(self.state), self.inputs, tuple(derivatives),
+                      Loads(*loads), self._ingress_on, self.ingress_stop_s, self.capsized,
+                      self.capsize_time_s, self.finished())
+
     def _latch_speed(self) -> float:
         if self.scenario.config.options.ingress_latch_speed == 'u':
             return self.state[U]
@@ -173,7 +218,7 @@ class Simulator:
     def _update_ingress(self) -> None:
         """Start due phases and latch the running one off (checked once per step)."""
         phases = self.scenario.ingress
-        t = self.time_s + 1e-9
+        t = self.time_s + TIME_TOLERANCE_S
         while self._phase_index + 1 < len(phases) and phases[self._phase_index + 1].start_s <= t:
             self._phase_index += 1
             self._ingress_on = phases[self._phase_index].rate_kg_s > 0.0
@@ -219,7 +264,7 @@ class Simulator:
 
     def finished(self) -> bool:
         """Whether the scenario is over: capsized or past its end time."""
-        return self.capsized or self.time_s >= self.scenario.t_end_s - 1e-9
+        return self.capsized or self.time_s >= self.scenario.t_end_s - TIME_TOLERANCE_S
 
 
 def _finite(what: str, value: float) -> float:

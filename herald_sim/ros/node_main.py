@@ -11,6 +11,7 @@ import signal
 import sys
 from typing import Any, Callable, Dict, List, Optional, Tuple
 
+from herald_sim.config import ConfigError
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
 import rclpy
 from rclpy.exceptions import ParameterException
@@ -74,6 +75,11 @@ def declare_parameters(node: Node, table: Dict[str, Tuple[Any, ParameterDescript
     return values
 
 
+def parameter_error(node: str, name: str, problem: str) -> ConfigError:
+    """Return the error of a bad parameter of ``node``."""
+    return ConfigError(f'{node} parameters', name, problem)
+
+
 def rejected(reason: str) -> SetParametersResult:
     """Return the result of a rejected parameter change."""
     return SetParametersResult(successful=False, reason=reason)
@@ -84,14 +90,14 @@ def run_node(program: str, body: Callable[[StopRequest], int],
     """
     Initialise rclpy without its signal handlers, run ``body`` and return its exit code.
 
-    A ``ValueError``, ``FileNotFoundError`` or rclpy ``ParameterException`` (bad
-    parameters, no such scenario) exits with 2, a ``NodeError`` with 1; the reason is
-    printed on stderr.
+    A ``ConfigError`` or rclpy ``ParameterException`` (bad parameters, no such
+    scenario) exits with 2, a ``NodeError`` with 1; the reason is printed on stderr.
+    Anything else is a programming error and keeps its traceback.
     """
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     try:
         return body(StopRequest())
-    except (ValueError, FileNotFoundError, ParameterException) as error:
+    except (ConfigError, ParameterException) as error:
         print(f'{program}: error: {error}', file=sys.stderr)
         return EXIT_BAD_CONFIGURATION
     except NodeError as error:

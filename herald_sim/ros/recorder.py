@@ -19,26 +19,25 @@ simulator's final status counts.
 
 from bisect import bisect_right
 from collections import deque
-import dataclasses
 import functools
 from importlib import import_module
-import json
 from pathlib import Path
 import struct
 import time
 from typing import Dict, List, Optional, Tuple
 
 from diagnostic_msgs.msg import DiagnosticArray
-from herald_sim.bag_tf import tf_from_odometry, TF_QOS, TF_TYPE
+from herald_sim.bags.writer import BagWriter, custom_data
 from herald_sim.config import ConfigError, load_scenario, scenario_to_dict
-from herald_sim.model.trajectory import MODEL_VERSION
-from herald_sim.ros.messages import NANOSECONDS, status_values
-from herald_sim.ros.names import (
-    CLOCK_TOPIC, COMPRESSIONS, CUSTOM_DATA_PREFIX, END_EVENT, EVENTS_TOPIC, PROGRESS_TOPIC,
-    RECORDED_TOPICS, START_EVENT_PREFIX, STATUS_TOPIC, TF_TOPIC)
+from herald_sim.ros.interface import (
+    CLOCK_TOPIC, COMPRESSIONS, EVENTS_TOPIC, PROGRESS_QOS, PROGRESS_TOPIC, published_counts,
+    RECORDED_TOPICS, STATUS_TOPIC, TF_TOPIC)
+from herald_sim.ros.messages import status_values
 from herald_sim.ros.node_main import (
-    declare_parameters, DOUBLE, EXIT_FAILURE, EXIT_OK, NodeError, read_once, run_node,
-    StopRequest, STRING, STRINGS)
+    declare_parameters, DOUBLE, EXIT_FAILURE, EXIT_OK, NodeError, parameter_error, read_once,
+    run_node, StopRequest, STRING, STRINGS)
+from herald_sim.ros.qos import rclpy_qos
+from herald_sim.runtime.timeline import END_EVENT, NANOSECONDS, START_EVENT_PREFIX
 from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -46,13 +45,10 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.serialization import deserialize_message
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability
 from rosbags.interfaces import QosTime
-from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
-from rosbags.typesys import get_typestore, Stores
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 
 SPIN_S = 0.05
-PROGRESS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 DISCOVERY_POLL_S = 0.05
 HEADER_FIELD = ('header', 'std_msgs/Header')
 
@@ -108,14 +104,9 @@ def subscription_qos(offered: List[QoSProfile]) -> QoSProfile:
 
 
 def scenario_custom_data(name_or_path: str, model_file: str, overrides) -> Dict[str, str]:
-    """Return the bag's custom_data of a scenario: its name, setup, options, model version."""
+    """Return the bag's custom_data of a scenario: its name, resolved setup, model version."""
     scenario = load_scenario(name_or_path, Path(model_file) if model_file else None, overrides)
-    data = {'scenario': scenario.name, 'scenario_file': name_or_path,
-            'overrides': json.dumps(list(overrides)),
-            'model_options': json.dumps(dataclasses.asdict(scenario.config.options)),
-            'model_version': MODEL_VERSION,
-            'scenario_setup': json.dumps(scenario_to_dict(scenario))}
-    return {CUSTOM_DATA_PREFIX + key: value for key, value in data.items()}
+    return custom_data(scenario_to_dict(scenario))
 
 
 class SimTimeLog:
@@ -149,33 +140,32 @@ class Recorder(Node):
         super().__init__('recorder')
         self.params = declare_parameters(self, PARAMETERS)
         if not self.params['output']:
-            raise ValueError('parameter output (the bag directory) is required')
+            raise parameter_error('recorder', 'output', 'required: the bag directory to create')
         self.output = Path(self.params['output'])
         if self.output.exists():
-            raise ValueError(f'output {self.output} exists already; refusing to overwrite it')
+            raise parameter_error('recorder', 'output', f'{self.output} exists already; '
+                                  'refusing to overwrite it')
         self.compression = self.params['compression']
         if self.compression not in COMPRESSIONS:
-            raise ValueError(f'compression {self.compression!r}: expected one of {COMPRESSIONS}')
+            raise parameter_error('recorder', 'compression', f'{self.compression!r}: expected '
+                                  f'one of {COMPRESSIONS}')
         self.topics = [self.resolve_topic_name(t) for t in self.params['topics']]
         self.clock_topic, self.status_topic, self.events_topic, self.odom_topic = (
             self.resolve_topic_name(t) for t in (CLOCK_TOPIC, STATUS_TOPIC, EVENTS_TOPIC, 'odom'))
-        self.tf_connection = None
         self.custom_data: Dict[str, str] = {}
         if self.params['scenario']:
             self.custom_data = scenario_custom_data(
                 self.params['scenario'], self.params['model_file'],
                 self.params['overrides'])
-        self.writer: Optional[Writer] = None
-        self.connections = {}
+        self.writer: Optional[BagWriter] = None
         self.stamp_kinds: Dict[str, str] = {}
-        self.written: Dict[str, int] = {}
         self.sim_counts: Dict[str, int] = {}
         self.sim_time = SimTimeLog()
         self.pending: deque = deque()
         self.end_seen_at: Optional[float] = None
         self.last_arrival = time.monotonic()
         self._recorded = []
-        self._progress = self.create_publisher(Clock, PROGRESS_TOPIC, PROGRESS_QOS)
+        self._progress = self.create_publisher(Clock, PROGRESS_TOPIC, rclpy_qos(PROGRESS_QOS))
         self._progress_msg = Clock()
 
     # ---------------------------------------------------------------- set-up
@@ -202,16 +192,12 @@ class Recorder(Node):
 
     def start(self, types: Dict[str, str]) -> None:
         """Create the bag, one connection per topic, and subscribe to every topic."""
-        typestore = get_typestore(Stores.ROS2_JAZZY)
-        self.writer = Writer(self.output, version=9, storage_plugin=StoragePlugin.MCAP)
-        if self.compression == 'zstd':
-            self.writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
-        self.writer.open()
+        tf_from = self.odom_topic if self.odom_topic in types and TF_TOPIC not in types else ''
+        self.writer = BagWriter(self.output, self.compression, tf_from_odom=tf_from)
+        self.writer.start()
         for topic, msgtype in types.items():
             offered = [info.qos_profile for info in self.get_publishers_info_by_topic(topic)]
-            self.connections[topic] = self.writer.add_connection(
-                topic, msgtype, typestore=typestore,
-                offered_qos_profiles=[bag_qos(p) for p in offered])
+            self.writer.add_topic(topic, msgtype, [bag_qos(p) for p in offered])
             cls = message_class(msgtype)
             if topic == self.clock_topic:
                 self.stamp_kinds[topic] = 'clock'
@@ -219,16 +205,11 @@ class Recorder(Node):
                 self.stamp_kinds[topic] = 'header'
             else:
                 self.stamp_kinds[topic] = 'clock time'
-            self.written[topic] = 0
             self._recorded.append((topic, self.create_subscription(
                 cls, topic, functools.partial(self._on_message, topic),
                 subscription_qos(offered), raw=True)))
-        if self.odom_topic in types and TF_TOPIC not in types:
-            self.tf_connection = self.writer.add_connection(
-                TF_TOPIC, TF_TYPE, typestore=typestore, offered_qos_profiles=[TF_QOS])
-            self.written[TF_TOPIC] = 0
         self.get_logger().info(f'recording {len(types)} topics into {self.output}'
-                               + (f', and {TF_TOPIC} from odom' if self.tf_connection else ''))
+                               + (f', and {TF_TOPIC} from odom' if tf_from else ''))
 
     # ---------------------------------------------------------------- recording
 
@@ -279,17 +260,11 @@ class Recorder(Node):
             self._store(topic, self.sim_time.stamp_at(published_ns), data)
 
     def _store(self, topic: str, stamp_ns: int, data: bytes) -> None:
-        self.writer.write(self.connections[topic], stamp_ns, data)
-        self.written[topic] += 1
-        if topic == self.odom_topic and self.tf_connection is not None:
-            self.writer.write(self.tf_connection, stamp_ns, tf_from_odometry(data))
-            self.written[TF_TOPIC] += 1
+        self.writer.write(topic, stamp_ns, data)
 
     def _note_status(self, data: bytes) -> None:
         values = status_values(deserialize_message(data, DiagnosticArray))
-        prefix = 'published '
-        self.sim_counts = {key[len(prefix):]: int(value) for key, value in values.items()
-                           if key.startswith(prefix)}
+        self.sim_counts = published_counts(values)
 
     def _note_event(self, data: bytes) -> None:
         text = deserialize_message(data, String).data
@@ -299,15 +274,16 @@ class Recorder(Node):
                 self.custom_data = scenario_custom_data(name, '', ())
             except (ConfigError, FileNotFoundError) as error:
                 self.get_logger().warning(f'custom_data: scenario {name!r}: {error}')
-                self.custom_data = {CUSTOM_DATA_PREFIX + 'scenario': name}
+                self.custom_data = custom_data({'name': name})
         elif text == END_EVENT and self.end_seen_at is None:
             self.end_seen_at = time.monotonic()
             self.get_logger().info("'end' received: writing what is in flight")
 
     def missing_counts(self) -> Dict[str, Tuple[int, int]]:
         """Return {topic: (written, published)} where the simulator published more."""
-        return {topic: (self.written[topic], count) for topic, count in self.sim_counts.items()
-                if topic in self.written and self.written[topic] < count}
+        written = self.writer.counts
+        return {topic: (written[topic], count) for topic, count in self.sim_counts.items()
+                if topic in written and written[topic] < count}
 
     def scenario_over(self) -> bool:
         """Whether 'end' was seen and everything in flight has been written."""
@@ -325,12 +301,12 @@ class Recorder(Node):
         """Write what is left, close the bag, log the counts; return the exit code."""
         self.drain()
         self._write_pending(final=True)
-        for key, value in self.custom_data.items():
-            self.writer.set_custom_data(key, value)
+        self.writer.set_custom_data(self.custom_data)
         self.writer.close()
+        written = self.writer.counts
         self.get_logger().info(
-            f'wrote {sum(self.written.values())} messages to {self.output}: '
-            + ', '.join(f'{topic} {count}' for topic, count in self.written.items()))
+            f'wrote {sum(written.values())} messages to {self.output}: '
+            + ', '.join(f'{topic} {count}' for topic, count in written.items()))
         missing = self.missing_counts()
         if missing:
             self.get_logger().error('fewer messages written than the simulator published: '

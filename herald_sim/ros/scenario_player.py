@@ -4,51 +4,49 @@ ROS 2 node ``scenario_player``: play a scenario through the simulator, on sim ti
     python -m herald_sim.ros.scenario_player --ros-args -p scenario:=run02
 
 It waits for the simulator's services, pauses it, sets its ``scenario`` and
-``overrides`` parameters, optionally waits until a recorder subscribes to
-``recorder_topics``, resets it and plays the timeline: the simulator is resumed with
-its ``pause_at_s`` set to the next entry's time, and the entry's rudder (converted to
-the ROS sign, > 0 port helm) and throttle commands are sent while it waits there, so
-they act from exactly their sim time, as in the offline runner.  Every step is
-announced on scenario/events (reliable, transient local).  When the simulator
-reports the run over (capsize or end time) it pauses it, announces 'end' and exits
-0; any failure exits non-zero with a message.
+``overrides`` parameters (atomically), optionally waits until a recorder subscribes
+to ``recorder_topics``, resets it and plays the timeline as the offline runner does
+(``herald_sim.runtime.offline.play``, through the same ``Timeline``): the entries at
+t = 0 before the first tick, then the simulator is resumed with its ``pause_at_s``
+set to the next entry's time, and the entry's rudder (converted to the ROS sign,
+> 0 port helm) and throttle commands are sent while it waits there, so they act from
+exactly their tick.  Every step is announced on scenario/events (reliable, transient
+local).  When the simulator reports the run over (capsize or end time) it announces
+the outcome and 'end' and exits 0; any failure exits non-zero with a message.
 """
 
 from collections import deque
-import math
 import os
 from pathlib import Path
 import time
 from typing import List, Optional
 
 from diagnostic_msgs.msg import DiagnosticArray
-from herald_sim.config import load_scenario
-from herald_sim.frames import ros_rudder_from_model
+from herald_sim.config import load_scenario, scenario_path
 from herald_sim.model.simulation import Command
-from herald_sim.resources import scenario_path
+from herald_sim.ros.frames import ros_rudder_from_model
+from herald_sim.ros.interface import (
+    COMMAND_QOS, EVENTS_QOS, EVENTS_TOPIC, RECORDED_TOPICS, RUDDER_CMD_TOPIC,
+    STATUS_SUBSCRIPTION_QOS, STATUS_TOPIC, StatusKey, THROTTLE_CMD_TOPIC)
 from herald_sim.ros.messages import status_values
-from herald_sim.ros.names import (
-    CAPSIZED, END_EVENT, ERROR, EVENTS_TOPIC, FINISHED, RECORDED_TOPICS, RUDDER_CMD_TOPIC,
-    START_EVENT_PREFIX, STATUS_TOPIC, THROTTLE_CMD_TOPIC)
 from herald_sim.ros.node_main import (
-    BOOL, declare_parameters, DOUBLE, EXIT_FAILURE, EXIT_OK, NodeError, read_once, run_node,
-    StopRequest, STRING, STRINGS)
-from rcl_interfaces.srv import SetParameters
+    BOOL, declare_parameters, DOUBLE, EXIT_FAILURE, EXIT_OK, NodeError, parameter_error,
+    read_once, run_node, StopRequest, STRING, STRINGS)
+from herald_sim.ros.qos import rclpy_qos
+from herald_sim.runtime.loop import CAPSIZED, ERROR, FINISHED
+from herald_sim.runtime.timeline import (
+    command_label, END_EVENT, error_event, NANOSECONDS, outcome_event, reached, start_event,
+    Timeline, to_ns)
+from rcl_interfaces.srv import SetParameters, SetParametersAtomically
 from rclpy.duration import Duration
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64, String
 from std_srvs.srv import SetBool, Trigger
 
-EVENTS_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
-COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-STATUS_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 SPIN_S = 0.1
 POLL_S = 0.05
-TIME_TOLERANCE_S = 1e-9
 DELIVERY_TIMEOUT_S = 5.0
 """How long to wait for the acknowledgement of a command or event."""
 
@@ -67,19 +65,6 @@ PARAMETERS = {
 }
 
 
-def command_label(command: Command) -> str:
-    """Return a timeline entry's label, or a description of its commands."""
-    if command.label:
-        return command.label
-    parts = []
-    if command.rudder_rad is not None:
-        side = 'starboard' if command.rudder_rad > 0 else 'port'
-        parts.append(f'rudder {abs(math.degrees(command.rudder_rad)):.1f} deg {side}')
-    if command.throttle is not None:
-        parts.append(f'throttle {command.throttle:g}')
-    return ', '.join(parts) or f'event at {command.time_s:g} s'
-
-
 class ScenarioPlayer(Node):
     """The scenario player node (see the module docstring)."""
 
@@ -87,20 +72,24 @@ class ScenarioPlayer(Node):
         super().__init__('scenario_player',
                          parameter_overrides=[Parameter('use_sim_time', value=True)])
         self.params = declare_parameters(self, PARAMETERS)
-        self.scenario_file = scenario_path(self.params['scenario'])
         self.overrides = self.params['overrides']
         model_file = self.params['model_file']
-        self.scenario = load_scenario(str(self.scenario_file),
+        self.scenario = load_scenario(self.params['scenario'],
                                       Path(model_file) if model_file else None, self.overrides)
+        self.scenario_file = scenario_path(self.params['scenario'])
         self.timeout_s = self.params['timeout_s']
         sim = self.params['sim_node']
-        self.events = self.create_publisher(String, EVENTS_TOPIC, EVENTS_QOS)
-        self.rudder = self.create_publisher(Float64, RUDDER_CMD_TOPIC, COMMAND_QOS)
-        self.throttle = self.create_publisher(Float64, THROTTLE_CMD_TOPIC, COMMAND_QOS)
+        self.events = self.create_publisher(String, EVENTS_TOPIC, rclpy_qos(EVENTS_QOS))
+        command_qos = rclpy_qos(COMMAND_QOS)
+        self.rudder = self.create_publisher(Float64, RUDDER_CMD_TOPIC, command_qos)
+        self.throttle = self.create_publisher(Float64, THROTTLE_CMD_TOPIC, command_qos)
         self.reset_client = self.create_client(Trigger, 'reset')
         self.pause_client = self.create_client(SetBool, 'pause')
         self.parameters_client = self.create_client(SetParameters, f'{sim}/set_parameters')
-        self.create_subscription(DiagnosticArray, STATUS_TOPIC, self._on_status, STATUS_QOS)
+        self.atomic_client = self.create_client(SetParametersAtomically,
+                                                f'{sim}/set_parameters_atomically')
+        self.create_subscription(DiagnosticArray, STATUS_TOPIC, self._on_status,
+                                 rclpy_qos(STATUS_SUBSCRIPTION_QOS))
         self._executor = EventsExecutor()
         self._executor.add_node(self)
         self.statuses: deque = deque()
@@ -138,6 +127,12 @@ class ScenarioPlayer(Node):
             self.throttle.publish(Float64(data=command.throttle))
         self.announce(command_label(command))
 
+    def _delivered(self, publisher, what: str) -> None:
+        """Wait until every subscriber acknowledged what ``publisher`` sent."""
+        if not publisher.wait_for_all_acked(Duration(seconds=DELIVERY_TIMEOUT_S)):
+            raise NodeError(f'{what} not acknowledged by the simulator within '
+                            f'{DELIVERY_TIMEOUT_S:g} s')
+
     def _pause(self, paused: bool) -> None:
         self._call(self.pause_client, SetBool.Request(data=paused),
                    'pause' if paused else 'unpause')
@@ -154,19 +149,20 @@ class ScenarioPlayer(Node):
 
     def prepare(self, stop: StopRequest) -> None:
         """Connect to the simulator, configure and reset it, wait for the recorder."""
-        clients = (self.reset_client, self.pause_client, self.parameters_client)
+        clients = (self.reset_client, self.pause_client, self.parameters_client,
+                   self.atomic_client)
         self._wait(lambda: all(c.service_is_ready() for c in clients),
                    'the services ' + ', '.join(c.srv_name for c in clients), stop)
         self._pause(True)
-        request = SetParameters.Request(parameters=[
+        request = SetParametersAtomically.Request(parameters=[
             Parameter('scenario', value=str(self.scenario_file)).to_parameter_msg(),
             Parameter('overrides', Parameter.Type.STRING_ARRAY,
                       self.overrides).to_parameter_msg(),
-            Parameter('pause_at_end', value=True).to_parameter_msg()])
-        results = self._call(self.parameters_client, request, 'set_parameters').results
-        for parameter, result in zip(request.parameters, results):
-            if not result.successful:
-                raise ValueError(f'the simulator rejected {parameter.name}: {result.reason}')
+            Parameter('pause_at_s', value=-1.0).to_parameter_msg()])
+        result = self._call(self.atomic_client, request, 'set_parameters_atomically').result
+        if not result.successful:
+            raise parameter_error('scenario_player', 'scenario',
+                                  f'the simulator rejected it: {result.reason}')
         if self.params['wait_for_recorder']:
             topics = [self.resolve_topic_name(t) for t in self.params['recorder_topics']]
             self._wait(lambda: all(self._has_foreign_subscriber(t) for t in topics),
@@ -177,49 +173,50 @@ class ScenarioPlayer(Node):
 
     def play(self, stop: StopRequest) -> int:
         """
-        Run the scenario, sending each timeline entry at exactly its sim time.
+        Run the scenario, sending each timeline entry at exactly its tick.
 
         The simulator is paused at t = 0; before each resumption its ``pause_at_s`` is
-        set to the next entry's time, so it stops there again, after publishing that
-        tick and before integrating on.  The entry's commands are sent (and their
-        delivery acknowledged) while it is paused, so they act from exactly that time,
-        as in the offline runner.
+        set to the next entry's time, so it stops there again, after that tick's clock
+        and before its state.  The entry's commands are sent (and their delivery
+        acknowledged) while it is paused, so they act from exactly that tick, as in the
+        offline runner.
         """
-        pending = list(self.scenario.timeline)
-        self.announce(START_EVENT_PREFIX + self.scenario.name)
-        gate_s = 0.0
+        timeline = Timeline(self.scenario.timeline)
+        self.announce(start_event(self.scenario.name))
+        gate_ns = 0
         while True:
-            while pending and pending[0].time_s <= gate_s + TIME_TOLERANCE_S:
-                self._send(pending.pop(0))
-            for publisher in (self.rudder, self.throttle):
-                publisher.wait_for_all_acked(Duration(seconds=DELIVERY_TIMEOUT_S))
-            gate_s = pending[0].time_s if pending else None
-            status = self._resume_until(gate_s, stop)
-            if status['state'] in (CAPSIZED, FINISHED, ERROR):
+            for command in timeline.due(gate_ns):
+                self._send(command)
+            for publisher, what in ((self.rudder, 'rudder_cmd'), (self.throttle, 'throttle_cmd')):
+                self._delivered(publisher, what)
+            next_ns = timeline.next_ns()
+            status = self._resume_until(next_ns, stop)
+            if status[StatusKey.STATE] in (CAPSIZED, FINISHED, ERROR):
                 break
-        if status['state'] == ERROR:
-            self._end(f'simulator error: {status["error"]}')
+            gate_ns = to_ns(float(status[StatusKey.MODEL_TIME]))
+        if status[StatusKey.STATE] == ERROR:
+            self._end(error_event(status[StatusKey.ERROR]))
             return EXIT_FAILURE
-        if status['state'] == CAPSIZED:
-            self.announce(f'capsized at {float(status["capsize time s"]):.1f} s')
-        else:
-            self.announce(f'end of the scenario at {float(status["model time s"]):.1f} s')
+        capsized = status[StatusKey.STATE] == CAPSIZED
+        time_s = float(status[StatusKey.CAPSIZE_TIME if capsized else StatusKey.MODEL_TIME])
+        self.announce(outcome_event(capsized, time_s))
         self._end(END_EVENT)
         return EXIT_OK
 
-    def _resume_until(self, gate_s: Optional[float], stop: StopRequest) -> dict:
-        """Unpause the simulator until it pauses at ``gate_s`` or the run is over."""
+    def _resume_until(self, gate_ns: Optional[int], stop: StopRequest) -> dict:
+        """Unpause the simulator until it pauses at ``gate_ns`` or the run is over."""
+        gate_s = -1.0 if gate_ns is None else gate_ns / NANOSECONDS
         request = SetParameters.Request(parameters=[
-            Parameter('pause_at_s', value=-1.0 if gate_s is None else gate_s).to_parameter_msg()])
+            Parameter('pause_at_s', value=gate_s).to_parameter_msg()])
         result = self._call(self.parameters_client, request, 'set pause_at_s').results[0]
         if not result.successful:
             raise NodeError(f'the simulator rejected pause_at_s: {result.reason}')
         self.statuses.clear()
         self._pause(False)
-        resumed = False
         last_status = time.monotonic()
         while True:
             if stop:
+                self._pause(True)
                 self._end(f'aborted by {stop.signal_name}')
                 raise NodeError(f'aborted by {stop.signal_name}')
             self._executor.spin_once(timeout_sec=SPIN_S)
@@ -230,14 +227,12 @@ class ScenarioPlayer(Node):
             last_status = time.monotonic()
             while self.statuses:
                 status = self.statuses.popleft()
-                paused = status['paused'] == 'true'
-                resumed = resumed or not paused
-                if not resumed:
-                    continue  # from before this resumption
-                if status['state'] in (CAPSIZED, FINISHED, ERROR):
+                paused = status[StatusKey.PAUSED] == 'true'
+                if status[StatusKey.STATE] in (CAPSIZED, FINISHED, ERROR):
                     return status
-                if paused and gate_s is not None and \
-                        float(status['sim time s']) >= gate_s - TIME_TOLERANCE_S:
+                at_gate = gate_ns is not None and reached(
+                    to_ns(float(status[StatusKey.MODEL_TIME])), gate_ns)
+                if paused and at_gate:
                     return status
 
     def close(self) -> None:
@@ -246,10 +241,9 @@ class ScenarioPlayer(Node):
         self.destroy_node()
 
     def _end(self, text: str) -> None:
-        """Pause the simulator and announce ``text``; wait until it is delivered."""
-        self._pause(True)
+        """Announce ``text``; wait until it is delivered."""
         self.announce(text)
-        self.events.wait_for_all_acked(Duration(seconds=DELIVERY_TIMEOUT_S))
+        self._delivered(self.events, 'the events')
 
 
 def _run(stop: StopRequest) -> int:

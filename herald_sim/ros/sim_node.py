@@ -3,14 +3,17 @@ ROS 2 node ``sim_node``: the Herald of Free Enterprise simulator and the sim-tim
 
     python -m herald_sim.ros.sim_node --ros-args -p scenario:=run02 -p real_time_factor:=0.0
 
-Each tick (``rate_hz`` ticks per sim second, ``substeps`` integration steps each) it
-publishes ``/clock`` and then the state at that time on odom, imu, heel,
-water_on_deck, moments/{water,turning,restoring} and rudder_angle
-(``herald_sim.ros.messages``), and ``status`` once per sim second and whenever the
-state changes.  Then it integrates to the next tick, unless the run is over
-(capsize or the scenario's end time): it then keeps publishing the final state with
-the clock advancing.  Paused, it publishes nothing at all; pausing publishes one last
-status whose counts are final.
+It publishes what the run loop (``herald_sim.runtime.loop.RunLoop``) gives, tick by
+tick (``rate_hz`` ticks per sim second, ``substeps`` integration steps each):
+``/clock``, then the state at that time on odom, imu, heel, water_on_deck,
+moments/{water,turning,restoring}, rudder_angle and analysis
+(``herald_sim.ros.messages``), the markers at about 10 Hz and ``status`` once per sim
+second and whenever the state changes.  Once the run is over (capsize or the
+scenario's end time) sim time stops: nothing more is published until a reset or a
+new scenario.  Paused, it publishes nothing; pausing publishes a status.  With
+``pause_at_s`` (set by the scenario player) it pauses at the first tick at or after
+that time, after its clock and before its state, so that commands sent while paused
+act from exactly that tick.
 
 With ``real_time_factor`` > 0 a wall-clock timer drives the ticks (its lateness is
 measured); with 0 the node runs ticks back to back in batches of about a millisecond,
@@ -27,37 +30,39 @@ import json
 import math
 from pathlib import Path
 import time
-from typing import Dict, Optional
+from typing import Optional
 
 from diagnostic_msgs.msg import DiagnosticArray
 from herald_sim.config import load_scenario
-from herald_sim.frames import model_rudder_from_ros
 from herald_sim.model.integrators import INTEGRATORS
-from herald_sim.model.simulation import Simulator
-from herald_sim.ros.messages import (
-    NANOSECONDS, NonFiniteState, sim_state, SimMessages, status_message, TICK_TYPES)
-from herald_sim.ros.names import (
-    MARKER_RATE_HZ, MARKERS_TOPIC, PROGRESS_TOPIC, RUDDER_CMD_TOPIC, STATUS_TOPIC,
-    THROTTLE_CMD_TOPIC)
-from herald_sim.ros.node_main import declare_parameters, rejected, run_node, StopRequest
+from herald_sim.model.simulation import Sample, Simulator
+from herald_sim.ros.frames import model_rudder_from_ros
+from herald_sim.ros.interface import (
+    CLOCK_TOPIC, COMMAND_QOS, MARKERS_TOPIC, PROGRESS_TOPIC, RUDDER_CMD_TOPIC, STATE_TOPICS,
+    STATUS_TOPIC, STREAM_QOS, THROTTLE_CMD_TOPIC)
+from herald_sim.ros.messages import SimMessages
+from herald_sim.ros.node_main import (
+    declare_parameters, parameter_error, rejected, run_node, StopRequest)
+from herald_sim.ros.qos import rclpy_qos
+from herald_sim.runtime.loop import ENDED, GATE, RunLoop, Sink
+from herald_sim.runtime.timeline import NANOSECONDS, to_ns
+from nav_msgs.msg import Odometry
 import numpy as np
 from rcl_interfaces.msg import (
     FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType, SetParametersResult)
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
-from std_msgs.msg import Float64
+from sensor_msgs.msg import Imu
+from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 from visualization_msgs.msg import MarkerArray
 
-PUBLISHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
-                           reliability=ReliabilityPolicy.RELIABLE,
-                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
-"""Reliable; the last 1000 messages stay available to subscribers that ask for them
-(transient local), so a recorder matched a little after the start still gets them all."""
-COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+STATE_TYPES = {'nav_msgs/msg/Odometry': Odometry, 'sensor_msgs/msg/Imu': Imu,
+               'std_msgs/msg/Float64': Float64,
+               'std_msgs/msg/Float64MultiArray': Float64MultiArray}
+"""The rclpy classes of the state topics' types."""
 FREE_RUN_BATCH_S = 0.001
 """Wall time of ticks run back to back between two turns of the executor."""
 IDLE_SPIN_S = 0.1
@@ -99,15 +104,10 @@ PARAMETERS = {
     'base_frame': ('base_link', _string('frame id of the ship (FLU, at G)')),
     'pause_at_s': (-1.0, ParameterDescriptor(
         type=ParameterType.PARAMETER_DOUBLE,
-        description='pause once at the first tick at or after this sim time, after '
-                    'publishing it and before integrating on, so that commands sent while '
-                    'paused act from exactly that time; it then returns to -1 (never)',
+        description='pause once at the first tick at or after this time from the start of '
+                    'the run, after its clock and before its state, so that commands sent '
+                    'while paused act from exactly that tick; it then returns to -1 (never)',
         floating_point_range=[FloatingPointRange(from_value=-1.0, to_value=1e6)])),
-    'pause_at_end': (False, ParameterDescriptor(
-        type=ParameterType.PARAMETER_BOOL,
-        description='pause after publishing the first tick of a finished run (capsize or '
-                    'end time), so that a bag ends there; false keeps publishing the final '
-                    'state with the clock advancing')),
     'start_paused': (False, ParameterDescriptor(
         type=ParameterType.PARAMETER_BOOL, read_only=True,
         description='start paused (publish nothing until pause is called with false)')),
@@ -133,66 +133,62 @@ class SimSettings:
     odom_frame: str
     base_frame: str
     pause_at_s: float
-    pause_at_end: bool
 
     def check(self) -> None:
-        """Raise ValueError naming the first setting that cannot work."""
+        """Raise a ConfigError naming the first setting that cannot work."""
         if self.integrator not in INTEGRATORS:
-            raise ValueError(f'integrator {self.integrator!r}: expected one of {INTEGRATORS}')
+            raise parameter_error('sim_node', 'integrator', f'{self.integrator!r}: expected '
+                                  f'one of {INTEGRATORS}')
         for name in ('odom_frame', 'base_frame'):
             if not getattr(self, name):
-                raise ValueError(f'{name} must not be empty')
+                raise parameter_error('sim_node', name, 'must not be empty')
         if self.odom_frame == self.base_frame:
-            raise ValueError('odom_frame and base_frame must differ')
+            raise parameter_error('sim_node', 'base_frame', 'must differ from odom_frame')
 
     def build_simulator(self) -> Simulator:
         """Load and validate the scenario; return a simulator at t = 0."""
+        scenario = load_scenario(self.scenario, Path(self.model_file) if self.model_file
+                                 else None, self.overrides)
         try:
-            scenario = load_scenario(self.scenario, Path(self.model_file) if self.model_file
-                                     else None, self.overrides)
-        except FileNotFoundError as error:
-            raise ValueError(str(error)) from None
-        return Simulator(scenario, 1.0 / (self.rate_hz * self.substeps), self.integrator)
+            return Simulator(scenario, 1.0 / (self.rate_hz * self.substeps), self.integrator)
+        except ValueError as error:  # the step count: rate_hz, substeps and t_end_s
+            raise parameter_error('sim_node', 'rate_hz', str(error)) from None
 
 
 SETTING_NAMES = tuple(f.name for f in fields(SimSettings))
 
 
-class SimNode(Node):
-    """The simulator node (see the module docstring)."""
+class SimNode(Node, Sink):
+    """The simulator node (see the module docstring): a sink of its run loop."""
 
     def __init__(self) -> None:
         super().__init__('sim_node')
         declare_parameters(self, PARAMETERS)
         if self.get_parameter('use_sim_time').value:
-            raise ValueError(SIM_TIME_REASON)
+            raise parameter_error('sim_node', 'use_sim_time', SIM_TIME_REASON)
         self.settings = SimSettings(**{name: self._parameter(name) for name in SETTING_NAMES})
         self.settings.check()
-        self.sim = self.settings.build_simulator()
-        self.messages = SimMessages(self.settings.odom_frame, self.settings.base_frame)
-        self.paused = self.get_parameter('start_paused').value
-        self.error = ''
-        self._tick_publishers = [self.create_publisher(msg_type, topic, PUBLISHED_QOS)
-                                 for topic, msg_type in TICK_TYPES.items()]
+        stream_qos = rclpy_qos(STREAM_QOS)
+        self._clock_publisher = self.create_publisher(Clock, CLOCK_TOPIC, stream_qos)
+        self._state_publishers = {
+            topic: self.create_publisher(STATE_TYPES[msgtype], topic, stream_qos)
+            for topic, msgtype in STATE_TOPICS.items()}
+        self._markers_publisher = self.create_publisher(MarkerArray, MARKERS_TOPIC, stream_qos)
         self._status_publisher = self.create_publisher(DiagnosticArray, STATUS_TOPIC,
-                                                       PUBLISHED_QOS)
-        self._markers_publisher = self.create_publisher(MarkerArray, MARKERS_TOPIC,
-                                                        PUBLISHED_QOS)
-        self.markers_published = 0
+                                                       stream_qos)
+        command_qos = rclpy_qos(COMMAND_QOS)
         self.create_subscription(Float64, RUDDER_CMD_TOPIC, self._on_rudder_command,
-                                 COMMAND_QOS)
+                                 command_qos)
         self.create_subscription(Float64, THROTTLE_CMD_TOPIC, self._on_throttle_command,
-                                 COMMAND_QOS)
+                                 command_qos)
         self._progress = self.create_subscription(Clock, PROGRESS_TOPIC, self._on_progress,
-                                                  COMMAND_QOS)
+                                                  command_qos)
         self.create_service(Trigger, 'reset', self._on_reset)
         self.create_service(SetBool, 'pause', self._on_pause)
-        self.ticks_published = 0
-        """Messages published on each per-tick topic (they are published together)."""
-        self.statuses_published = 0
+        self.paused = self.get_parameter('start_paused').value
         self._timer = None
         self._lateness_ns = np.zeros(LATENESS_SAMPLES)
-        self._restart_clock()
+        self._start_run(self.settings.build_simulator())
         self._configure_loop()
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.get_logger().info(
@@ -222,12 +218,17 @@ class SimNode(Node):
             return rejected(str(error))
         loop_changed = (settings.rate_hz, settings.real_time_factor) != (
             self.settings.rate_hz, self.settings.real_time_factor)
+        frames_changed = (settings.odom_frame, settings.base_frame) != (
+            self.settings.odom_frame, self.settings.base_frame)
         self.settings = settings
-        self.messages.set_frames(settings.odom_frame, settings.base_frame)
         if sim is not None:
-            self.sim = sim
-            self._restart_clock()
+            self._start_run(sim)
             self.get_logger().info(f'scenario {sim.scenario.name} loaded, t = 0')
+        elif frames_changed:
+            self.messages = SimMessages(self.sim.scenario, settings.odom_frame,
+                                        settings.base_frame)
+        if 'pause_at_s' in changes:
+            self.loop.gate_ns = to_ns(settings.pause_at_s) if settings.pause_at_s >= 0 else None
         if loop_changed:
             self._configure_loop()
         return SetParametersResult(successful=True)
@@ -236,7 +237,7 @@ class SimNode(Node):
 
     def _on_reset(self, _request, response):
         self.sim.reset()
-        self._restart_clock()
+        self._start_run(self.sim)
         response.success = True
         response.message = f'{self.sim.scenario.name} reset to t = 0'
         return response
@@ -244,13 +245,12 @@ class SimNode(Node):
     def _on_pause(self, request, response):
         if request.data and not self.paused:
             self._set_paused(True)
-            self._publish_status(self._last_stamp_ns)
+            self.loop.report_status(paused=True)
         elif not request.data and self.paused:
             self._set_paused(False)
-            self._next_status_ns = 0  # announce the resumption at the next tick
         response.success = True
-        response.message = f'{"paused" if self.paused else "running"} at ' \
-                           f't = {self._last_stamp_ns / NANOSECONDS:.3f} s'
+        response.message = (f'{"paused" if self.paused else "running"} at '
+                            f't = {self.loop.time_ns / NANOSECONDS:.3f} s')
         return response
 
     # The two handlers stay separate: rclpy throttles a warning per call site, so a
@@ -282,20 +282,23 @@ class SimNode(Node):
         self.sim.set_throttle(throttle)
 
     def _on_progress(self, msg: Clock) -> None:
-        written_ns = msg.clock.sec * NANOSECONDS + msg.clock.nanosec
-        if written_ns <= self._last_stamp_ns:  # not from before a reset
+        written_ns = msg.clock.sec * NANOSECONDS + msg.clock.nanosec - self.loop.origin_ns
+        if written_ns <= self.loop.time_ns:  # not from before a reset
             self._written_ticks = max(self._written_ticks,
                                       round(written_ns * self.settings.rate_hz / NANOSECONDS))
 
-    # ---------------------------------------------------------------- ticking
+    # ---------------------------------------------------------------- the run
 
-    def _restart_clock(self) -> None:
-        """Start the clock from t = 0 of the current simulator (after a reset or reload)."""
-        self.ticks = 0
-        self.error = ''
-        self._last_stamp_ns = 0
-        self._reported_state = None
-        self._next_status_ns = 0
+    def _start_run(self, sim: Simulator) -> None:
+        """Start a run of ``sim`` from its t = 0 (at start-up, after a reset or a reload)."""
+        self.sim = sim
+        self.messages = SimMessages(sim.scenario, self.settings.odom_frame,
+                                    self.settings.base_frame)
+        self.loop = RunLoop(sim, self.settings.rate_hz, self.settings.substeps, [self])
+        if self.settings.pause_at_s >= 0:
+            self.loop.gate_ns = to_ns(self.settings.pause_at_s)
+        self.published = dict.fromkeys(self._topic_names(), 0)
+        """Messages published on each topic in this run (resolved names)."""
         now_ns = time.monotonic_ns()
         self._rtf_reference = (0, now_ns)
         self._running_since_ns = now_ns
@@ -303,7 +306,65 @@ class SimNode(Node):
         self._busy_ns = 0
         self._timer_ticks = 0
         self._written_ticks = -1
-        self._tick_published = False
+
+    def _topic_names(self):
+        publishers = [self._clock_publisher, *self._state_publishers.values(),
+                      self._markers_publisher, self._status_publisher]
+        return [publisher.topic_name for publisher in publishers]
+
+    @property
+    def running(self) -> bool:
+        """Whether ticks are due: not paused and the run not over."""
+        return not self.paused and not self.loop.ended
+
+    def tick(self) -> None:
+        """Run one tick of the loop; pause at a gate, log the end of the run."""
+        outcome = self.loop.run_tick()
+        if outcome == GATE:
+            self.set_parameters([Parameter('pause_at_s', value=-1.0)])
+            self._set_paused(True)
+            self.loop.report_status(paused=True)
+        elif outcome == ENDED:
+            sample = self.loop.last_sample
+            if self.loop.error:
+                self.get_logger().error(f'{self.loop.error}; stopped (reset or reload to '
+                                        'continue)')
+            elif sample is not None:
+                self.get_logger().info(
+                    f'run over at t = {sample.time_s:.2f} s '
+                    f'({"capsized" if sample.capsized else "end time"}): sim time stops')
+
+    # Sink: what the loop gives is published.
+    def clock(self, stamp_ns: int) -> None:
+        """Publish the clock of a tick."""
+        self._clock_publisher.publish(self.messages.fill_clock(stamp_ns))
+        self.published[self._clock_publisher.topic_name] += 1
+
+    def state(self, stamp_ns: int, sample: Sample) -> None:
+        """Publish the state messages of a tick."""
+        for topic, msg in self.messages.fill_state(sample).items():
+            publisher = self._state_publishers[topic]
+            publisher.publish(msg)
+            self.published[publisher.topic_name] += 1
+
+    def markers(self, stamp_ns: int, sample: Sample) -> None:
+        """Publish the markers."""
+        self._markers_publisher.publish(self.messages.fill_markers(stamp_ns, sample))
+        self.published[self._markers_publisher.topic_name] += 1
+
+    def status(self, stamp_ns: int, sample: Sample, paused: bool, error: str) -> None:
+        """Publish the status, with the counts and the wall-clock real-time factor."""
+        self.published[self._status_publisher.topic_name] += 1
+        reference_stamp_ns, reference_wall_ns = self._rtf_reference
+        now_ns = time.monotonic_ns()
+        wall_ns = now_ns - reference_wall_ns
+        rtf = (stamp_ns - reference_stamp_ns) / wall_ns if wall_ns > 0 and not paused else None
+        self._rtf_reference = (stamp_ns, now_ns)
+        self._status_publisher.publish(self.messages.status(
+            stamp_ns, sample, self.published, paused=paused, error=error,
+            node_name=self.get_fully_qualified_name(), real_time_factor=rtf))
+
+    # ---------------------------------------------------------------- pacing
 
     def _set_paused(self, paused: bool) -> None:
         now_ns = time.monotonic_ns()
@@ -311,7 +372,7 @@ class SimNode(Node):
             self._running_ns += now_ns - self._running_since_ns
         else:
             self._running_since_ns = now_ns
-            self._rtf_reference = (self._last_stamp_ns, now_ns)
+            self._rtf_reference = (self.loop.stamp_ns, now_ns)
         self.paused = paused
 
     @property
@@ -330,7 +391,7 @@ class SimNode(Node):
             self._timer = self.create_timer(self._timer_period_ns / NANOSECONDS, self._on_timer)
 
     def _on_timer(self) -> None:
-        if self.paused or not self.recorders_keep_up():
+        if not self.running or not self.recorders_keep_up():
             return
         lateness_ns = self._timer_period_ns - self._timer.time_until_next_call()
         self._lateness_ns[self._timer_ticks % LATENESS_SAMPLES] = lateness_ns
@@ -342,93 +403,15 @@ class SimNode(Node):
     def recorders_keep_up(self) -> bool:
         """Whether a tick may go now: no recorder, or it is close enough behind."""
         return (self._progress.get_publisher_count() == 0
-                or self.ticks - self._written_ticks <= PACING_WINDOW_TICKS)
+                or self.loop.tick - self._written_ticks <= PACING_WINDOW_TICKS)
 
     def run_free(self) -> None:
         """Run ticks back to back for about FREE_RUN_BATCH_S of wall time, paced."""
         start = time.monotonic_ns()
         deadline = start + FREE_RUN_BATCH_S * NANOSECONDS
-        while not self.paused and self.recorders_keep_up() and time.monotonic_ns() < deadline:
+        while self.running and self.recorders_keep_up() and time.monotonic_ns() < deadline:
             self.tick()
         self._busy_ns += time.monotonic_ns() - start
-
-    def marker_every_ticks(self) -> int:
-        """Return the number of ticks between two marker messages (MARKER_RATE_HZ)."""
-        return max(1, round(self.settings.rate_hz / MARKER_RATE_HZ))
-
-    def stamp_ns(self) -> int:
-        """Return the sim time of the current tick."""
-        return round(self.ticks * NANOSECONDS / self.settings.rate_hz)
-
-    def tick(self) -> None:
-        """Publish the state at this tick's time, then integrate to the next tick."""
-        if not self._tick_published:
-            stamp_ns = self.stamp_ns()
-            try:
-                tick_messages = self.messages.fill(self.sim, stamp_ns)
-            except NonFiniteState as error:
-                self._fail(str(error), stamp_ns)
-                return
-            for publisher, msg in zip(self._tick_publishers, tick_messages.values()):
-                publisher.publish(msg)
-            self.ticks_published += 1
-            if self.ticks % self.marker_every_ticks() == 0:
-                self._markers_publisher.publish(self.messages.fill_markers(self.sim, stamp_ns))
-                self.markers_published += 1
-            self._tick_published = True
-            self._last_stamp_ns = stamp_ns
-            if sim_state(self.sim) != self._reported_state or stamp_ns >= self._next_status_ns:
-                self._publish_status(stamp_ns)
-            pause_at_s = self.settings.pause_at_s
-            if 0.0 <= pause_at_s and stamp_ns >= round(pause_at_s * NANOSECONDS):
-                self._pause_at_tick(stamp_ns)
-                return
-            if self.settings.pause_at_end and self.sim.finished():
-                self._set_paused(True)
-                self._publish_status(stamp_ns)
-                return
-        sim = self.sim
-        for _ in range(self.settings.substeps):
-            if sim.finished():
-                break
-            sim.step()
-        self.ticks += 1
-        self._tick_published = False
-
-    def _pause_at_tick(self, stamp_ns: int) -> None:
-        """Pause as pause_at_s asked, before integrating on; reset pause_at_s to -1."""
-        self.set_parameters([Parameter('pause_at_s', value=-1.0)])
-        self._set_paused(True)
-        self._publish_status(stamp_ns)
-
-    def _fail(self, reason: str, stamp_ns: int) -> None:
-        """Stop on a non-finite model state: report ERROR on status and pause."""
-        self.error = reason
-        self.get_logger().error(f'{reason}; stopped (reset or reload to continue)')
-        self._set_paused(True)
-        self._publish_status(stamp_ns)
-
-    def published_counts(self) -> Dict[str, int]:
-        """Return the number of messages published so far on each topic (resolved names)."""
-        counts = {publisher.topic_name: self.ticks_published
-                  for publisher in self._tick_publishers}
-        counts[self._markers_publisher.topic_name] = self.markers_published
-        counts[self._status_publisher.topic_name] = self.statuses_published
-        return counts
-
-    def _publish_status(self, stamp_ns: int) -> None:
-        self.statuses_published += 1
-        reference_stamp_ns, reference_wall_ns = self._rtf_reference
-        now_ns = time.monotonic_ns()
-        wall_ns = now_ns - reference_wall_ns
-        rtf = (stamp_ns - reference_stamp_ns) / wall_ns if wall_ns > 0 and not self.paused \
-            else None
-        self._rtf_reference = (stamp_ns, now_ns)
-        self._status_publisher.publish(status_message(
-            self.sim, stamp_ns, self.published_counts(), paused=self.paused, error=self.error,
-            node_name=self.get_fully_qualified_name(), real_time_factor=rtf))
-        self._reported_state = sim_state(self.sim, self.error)
-        self._next_status_ns = stamp_ns + NANOSECONDS
 
     # ---------------------------------------------------------------- statistics
 
@@ -437,15 +420,15 @@ class SimNode(Node):
         running_ns = self._running_ns
         if not self.paused:
             running_ns += time.monotonic_ns() - self._running_since_ns
-        sim_time_s = self._last_stamp_ns / NANOSECONDS
+        sim_time_s = self.loop.time_ns / NANOSECONDS
         running_s = running_ns / NANOSECONDS
         stats = {
             'scenario': self.sim.scenario.name, 'rate_hz': self.settings.rate_hz,
             'real_time_factor_setting': self.settings.real_time_factor,
-            'ticks': self.ticks, 'sim_time_s': sim_time_s, 'running_wall_s': running_s,
+            'ticks': self.loop.tick, 'sim_time_s': sim_time_s, 'running_wall_s': running_s,
             'real_time_factor': sim_time_s / running_s if running_s > 0 else None,
             'tick_work_wall_s': self._busy_ns / NANOSECONDS,
-            'process_cpu_s': time.process_time(), 'published': self.published_counts(),
+            'process_cpu_s': time.process_time(), 'published': dict(self.published),
         }
         samples = min(self._timer_ticks, LATENESS_SAMPLES)
         if samples:
@@ -456,11 +439,10 @@ class SimNode(Node):
         return stats
 
     def log_counts(self) -> None:
-        """Log how many messages were published on each topic."""
-        counts = self.published_counts()
+        """Log how many messages were published on each topic in this run."""
         self.get_logger().info(
-            f'published {sum(counts.values())} messages: '
-            + ', '.join(f'{topic} {count}' for topic, count in counts.items()))
+            f'published {sum(self.published.values())} messages: '
+            + ', '.join(f'{topic} {count}' for topic, count in self.published.items()))
 
 
 def spin(node: SimNode, stop: StopRequest) -> None:
@@ -469,7 +451,7 @@ def spin(node: SimNode, stop: StopRequest) -> None:
     executor.add_node(node)
     try:
         while not stop:
-            if node.free_running and not node.paused:
+            if node.free_running and node.running:
                 executor.spin_once(
                     timeout_sec=0.0 if node.recorders_keep_up() else PACING_WAIT_S)
                 node.run_free()

@@ -8,17 +8,11 @@ message, with its stamp, frames, position and orientation, through rosbags' Jazz
 typestore.
 """
 
-from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability
-from rosbags.interfaces import QosTime
+from herald_sim.ros.interface import TF_TYPE
 from rosbags.typesys import get_typestore, Stores
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 ODOMETRY_TYPE = 'nav_msgs/msg/Odometry'
-TF_TYPE = 'tf2_msgs/msg/TFMessage'
-_UNSET = QosTime(sec=0, nsec=0)
-TF_QOS = Qos(QosHistory.KEEP_LAST, 100, QosReliability.RELIABLE, QosDurability.VOLATILE,
-             _UNSET, _UNSET, QosLiveliness.AUTOMATIC, _UNSET, False)
-"""The QoS of /tf as tf2_ros broadcasters offer it (reliable, volatile, depth 100)."""
 
 
 def tf_from_odometry(odometry_cdr: bytes) -> bytes:

@@ -6,11 +6,10 @@ processes (``python -m herald_sim.ros.<node>``) in a private ROS domain on this 
 free-running unless ``--realtime``.  The player waits for the recorder, plays the
 scenario and ends it; the recorder then closes the bag; the simulator is stopped last.
 Every child is stopped (SIGINT, then SIGKILL after a timeout) and reaped, also on
-errors and Ctrl-C.  The bag is then read back (``herald_sim.bag_series``) and its
+errors and Ctrl-C.  The bag is then read back (``herald_sim.bags.reader``) and its
 figure drawn as ``DIR/figure.png``.
 """
 
-import argparse
 import os
 from pathlib import Path
 import random
@@ -19,13 +18,11 @@ import subprocess
 import sys
 import tempfile
 import time
-from typing import Dict, List, Optional, Sequence
+from typing import Dict, Optional, Sequence
 
-from herald_sim.bag_series import series_from_bag
-from herald_sim.config import ConfigError, load_scenario
-from herald_sim.figures import draw_run_figure
-from herald_sim.resources import scenario_path
-from herald_sim.ros.names import COMPRESSIONS
+from herald_sim.analysis.figures import draw_run_figure
+from herald_sim.bags.reader import read_bag
+from herald_sim.config import ConfigError, load_scenario, scenario_path
 import yaml
 
 REPLAY_DOMAIN_IDS = range(100, 200)
@@ -36,8 +33,6 @@ RECORDER_TIMEOUT_S = 30.0
 POLL_S = 0.1
 PLAYER_MARGIN_S = 120.0
 """Start-up and shutdown allowance on top of the scenario's duration."""
-STOP_HEEL_TOLERANCE_RAD = 1e-9
-"""The capsize state is interpolated to the stop angle: equal to it up to rounding."""
 EXIT_OK, EXIT_FAILURE, EXIT_BAD_CONFIGURATION = 0, 1, 2
 
 
@@ -168,49 +163,9 @@ def replay(scenario: str, bag: Path, realtime: bool = False, overrides: Sequence
         if recorder != EXIT_OK:
             return _fail('the recorder did not close the bag in time' if recorder is None
                          else f'recorder exited with {recorder}')
-    series = series_from_bag(bag)
+    _, series = read_bag(bag)
     figures = draw_run_figure(series, bag / 'figure')
-    capsized = abs(series.heel_rad[-1]) >= loaded.stop_heel_rad - STOP_HEEL_TOLERANCE_RAD
-    ending = 'capsized' if capsized else 'ended'
+    ending = 'capsized' if series.capsized else 'ended'
     print(f'herald-sim replay: {loaded.name} {ending} at {series.time_s[-1]:.2f} s; '
           f'bag {bag}; figure {", ".join(str(f) for f in figures)}')
     return EXIT_OK
-
-
-def add_replay_arguments(parser: argparse.ArgumentParser) -> None:
-    """Add the arguments of ``herald-sim replay`` to ``parser``."""
-    parser.add_argument('scenario', help='scenario name (run02, accident1987) or YAML file')
-    parser.add_argument('--bag', type=Path, required=True,
-                        help='bag directory to create (must not exist)')
-    parser.add_argument('--realtime', action='store_true',
-                        help='run at wall-clock pace (default: free-running, paced by '
-                             'the recorder)')
-    parser.add_argument('--set', action='append', default=[], metavar='KEY=VALUE',
-                        help='override a scenario or model key, e.g. options.water_formula=box')
-    parser.add_argument('--model-file', type=Path, default=None,
-                        help='model file (default: the packaged config/herald.yaml)')
-    parser.add_argument('--rate-hz', type=float, default=50.0,
-                        help='simulator ticks per sim second (default 50)')
-    parser.add_argument('--substeps', type=int, default=1,
-                        help='integration steps per tick (default 1)')
-    parser.add_argument('--compression', choices=COMPRESSIONS, default='none',
-                        help='MCAP chunk compression (default none)')
-    parser.add_argument('--timeout', type=float, default=None,
-                        help='wall-clock limit of the run in s (default: scenario end + 120)')
-
-
-def replay_from_args(args: argparse.Namespace) -> int:
-    """Run ``replay`` with parsed ``herald-sim replay`` arguments; return the exit code."""
-    return replay(args.scenario, args.bag, args.realtime, args.set, args.rate_hz,
-                  args.substeps, args.model_file, args.compression, timeout_s=args.timeout)
-
-
-def main(argv: Optional[List[str]] = None) -> int:
-    """Run ``herald-sim replay`` on its own (``python -m herald_sim.replay``)."""
-    parser = argparse.ArgumentParser(prog='herald-sim replay', description=__doc__)
-    add_replay_arguments(parser)
-    return replay_from_args(parser.parse_args(argv))
-
-
-if __name__ == '__main__':
-    sys.exit(main())

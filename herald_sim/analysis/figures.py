@@ -10,10 +10,9 @@ as magnitudes in HOFE's sense (heel to port, turn to starboard positive).
 from pathlib import Path
 from typing import List, Sequence
 
-from herald_sim.model.units import KNOT_M_S, TONNE_KG
-from herald_sim.series import RunSeries
+from herald_sim.analysis import paper_sense
+from herald_sim.analysis.series import RunSeries
 from matplotlib.figure import Figure
-import numpy as np
 
 PANEL_TITLES = ('Heel', "Heeling moments as equivalent heel K'", 'Turning rate',
                 'Speed', 'Water on G deck', 'Track')
@@ -26,23 +25,26 @@ def draw_run_figure(series: RunSeries, path: Path,
     axes = fig.subplots(3, 2)
     ax_heel, ax_moment, ax_rate, ax_speed, ax_water, ax_track = axes.ravel()
     t = series.time_s
-    heel_deg = -np.degrees(series.heel_rad)
+    heel_deg = paper_sense.heel_to_port_deg(series.heel_rad)
     ax_heel.plot(t, heel_deg, color='k')
     ax_heel.set_ylabel('heel to port [deg]')
-    water = series.equivalent_heel_deg(series.roll_water_n_m)
-    turning = series.equivalent_heel_deg(series.roll_turning_n_m)
-    resultant = water + turning + series.equivalent_heel_deg(series.roll_restoring_n_m)
+    scale = series.restoring_scale_n_m
+    water = paper_sense.equivalent_heel_deg(series.roll_water_n_m, scale)
+    turning = paper_sense.equivalent_heel_deg(series.roll_turning_n_m, scale)
+    resultant = water + turning + paper_sense.equivalent_heel_deg(series.roll_restoring_n_m,
+                                                                  scale)
     ax_moment.plot(t, water, label='water on deck')
     ax_moment.plot(t, turning, label='turning')
     ax_moment.plot(t, resultant, label='resultant', color='k')
     ax_moment.plot(t, heel_deg, label='heel', color='0.6', linestyle='--')
     ax_moment.set_ylabel("K' [deg]")
     ax_moment.legend(loc='upper left')
-    ax_rate.plot(t, np.degrees(series.yaw_rate_rad_s), color='k')
+    ax_rate.plot(t, paper_sense.turning_rate_to_starboard_deg_s(series.yaw_rate_rad_s),
+                 color='k')
     ax_rate.set_ylabel('turning rate to starboard [deg/s]')
-    ax_speed.plot(t, series.speed_m_s / KNOT_M_S, color='k')
+    ax_speed.plot(t, paper_sense.speed_kn(series.u_m_s, series.v_m_s), color='k')
     ax_speed.set_ylabel('speed V [kn]')
-    ax_water.plot(t, series.water_kg / TONNE_KG, color='k')
+    ax_water.plot(t, paper_sense.water_t(series.water_kg), color='k')
     ax_water.set_ylabel('water [t]')
     for ax in (ax_heel, ax_moment, ax_rate, ax_speed, ax_water):
         ax.set_xlabel('time [s]')

@@ -1,10 +1,14 @@
-"""Shared helpers of the ROS tests: private domains, node processes, a probe node."""
+"""
+Shared fixtures: private ROS domains, node processes, a probe node, and cached runs.
+
+pytest finds them here by name; no test imports them.
+"""
 
 import random
 import time
 from typing import Callable, Iterator
 
-from herald_sim.replay import NodeProcesses, ros_environment
+from herald_sim.bags.replay import NodeProcesses, ros_environment
 import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor

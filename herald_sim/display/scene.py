@@ -1,10 +1,10 @@
 """
 Display geometry of the ship and its deck water in ``base_link`` (REP-103 FLU at G).
 
-Pure numpy, for the 3-D markers of the bags.  The hull is a box of the main
-dimensions from the keel to G deck with a deckhouse on top; the water is the exact
-box-deck body (``herald_sim.model.box_deck``) holding the model's water volume at
-its heel and trim, so it grows and slides to the low side.  For the wedge formulas
+Pure numpy, for the 3-D markers.  The hull is a box of the main dimensions from
+the keel to G deck with a deckhouse on top; the water is the exact box-deck body
+(``herald_sim.model.box_deck``, meshed by ``water_mesh``) holding the model's water
+volume at its heel and trim, so it grows and slides to the low side.  For the wedge formulas
 (eqs. 15/16) this is the real shape of that much water on the 113 m deck: their
 wedge would be longer than the deck at HOFE's small trim (MODEL.md §3.6).
 """
@@ -12,6 +12,7 @@ wedge would be longer than the deck at HOFE's small trim (MODEL.md §3.6).
 from dataclasses import dataclass
 from typing import Tuple
 
+from herald_sim.display.water_mesh import water_polyhedron_triangles
 from herald_sim.model import box_deck
 from herald_sim.model.particulars import ShipParticulars
 import numpy as np
@@ -55,7 +56,7 @@ def water_triangles(ship: ShipParticulars, water_kg: float, heel_rad: float) -> 
     """
     volume = max(water_kg, 0.0) / ship.water_density_kg_m3
     deck = box_deck.BoxDeck(ship.deck_length_m, ship.breadth_m)
-    triangles = box_deck.water_polyhedron_triangles(volume, heel_rad, ship.tan_trim, deck)
+    triangles = water_polyhedron_triangles(volume, heel_rad, ship.tan_trim, deck)
     flu = triangles[:, ::-1, :] * np.array([1.0, -1.0, 1.0])
     flu[:, :, 2] += deck_height_above_g_m(ship)
     return flu

@@ -1,0 +1,109 @@
+"""
+The offline runner: a scenario played through the ``RunLoop`` to its end, recorded.
+
+``run`` plays the scenario as ``scenario_player`` does live, through the same
+``Timeline`` and ``RunLoop``: the entries at t = 0 before the first tick, each later
+entry at a gate of its tick; it records every tick's sample into a ``Trajectory``
+and hands everything to further sinks (a bag writer), so a run and its bag come from
+one computation.  Ticks are integration steps (rate 1 / dt, one substep).
+"""
+
+from dataclasses import dataclass, field
+from typing import Iterable, List, Optional
+
+from herald_sim.model.dynamics import Inputs, Loads, STATE_NAMES
+from herald_sim.model.simulation import Sample, Scenario, Simulator
+from herald_sim.runtime.loop import ENDED, GATE, RunLoop, Sink
+from herald_sim.runtime.timeline import (
+    command_label, END_EVENT, error_event, outcome_event, start_event, Timeline)
+import numpy as np
+
+
+@dataclass
+class Trajectory:
+    """Time histories of one run: the sample of every step, as arrays."""
+
+    scenario: Scenario
+    dt_s: float
+    integrator: str
+    time_s: np.ndarray
+    states: np.ndarray
+    """Shape (N, 10), columns ``dynamics.STATE_NAMES``."""
+    inputs: np.ndarray
+    """Shape (N, 3), columns ``Inputs._fields``: the inputs in force from each sample."""
+    derivatives: np.ndarray
+    """Shape (N, 10): d/dt of the states."""
+    loads: np.ndarray
+    """Shape (N, 8), columns ``Loads._fields``."""
+    capsized: bool
+    capsize_time_s: Optional[float]
+    ingress_stop_s: Optional[float]
+    error: str = ''
+    """Why the run stopped early ('' unless the state became non-finite)."""
+
+    def column(self, name: str) -> np.ndarray:
+        """Return a state, input or load column by name."""
+        if name in STATE_NAMES:
+            return self.states[:, STATE_NAMES.index(name)]
+        if name in Inputs._fields:
+            return self.inputs[:, Inputs._fields.index(name)]
+        return self.loads[:, Loads._fields.index(name)]
+
+
+@dataclass
+class TrajectoryRecorder(Sink):
+    """A sink that keeps every state it is given."""
+
+    samples: List[Sample] = field(default_factory=list)
+
+    def state(self, stamp_ns: int, sample: Sample) -> None:
+        """Keep the sample."""
+        self.samples.append(sample)
+
+    def trajectory(self, sim: Simulator, error: str) -> Trajectory:
+        """Return the recorded run as arrays."""
+        samples = self.samples
+        last = samples[-1]
+        return Trajectory(
+            sim.scenario, sim.dt_s, sim.integrator,
+            np.array([s.time_s for s in samples]), np.array([s.state for s in samples]),
+            np.array([s.inputs for s in samples]), np.array([s.derivatives for s in samples]),
+            np.array([s.loads for s in samples]), last.capsized, last.capsize_time_s,
+            last.ingress_stop_s, error)
+
+
+def play(loop: RunLoop, scenario: Scenario) -> None:
+    """
+    Play a scenario's timeline on a run loop to its end, as the scenario player does.
+
+    Announces the start, applies the entries at t = 0 before the first tick and every
+    later one at its gate (a status reports the pause there), then the outcome and 'end'.
+    """
+    timeline = Timeline(scenario.timeline)
+    loop.announce(start_event(scenario.name))
+    for command in timeline.due(0):
+        loop.sim.apply(command)
+        loop.announce(command_label(command))
+    loop.gate_ns = timeline.next_ns()
+    while (outcome := loop.run_tick()) != ENDED:
+        if outcome == GATE:
+            loop.report_status(paused=True)
+            for command in timeline.due(loop.time_ns):
+                loop.sim.apply(command)
+                loop.announce(command_label(command))
+            loop.gate_ns = timeline.next_ns()
+    if loop.error or loop.last_sample is None:
+        loop.announce(error_event(loop.error))
+    else:
+        loop.announce(outcome_event(loop.last_sample.capsized, loop.last_sample.time_s))
+    loop.announce(END_EVENT)
+
+
+def run(scenario: Scenario, dt_s: float = 0.05, integrator: str = 'rk4',
+        sinks: Iterable[Sink] = ()) -> Trajectory:
+    """Integrate a scenario to capsize or its end time, applying its timeline."""
+    sim = Simulator(scenario, dt_s, integrator)
+    recorder = TrajectoryRecorder()
+    loop = RunLoop(sim, 1.0 / dt_s, 1, [recorder, *sinks])
+    play(loop, scenario)
+    return recorder.trajectory(sim, loop.error)
