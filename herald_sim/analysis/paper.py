@@ -5,7 +5,9 @@ Only Runs 1, 2 and 4 are given in the project material (MODEL.md §6.2); the pap
 figures for the other runs are deliberately withheld as an independent check.
 """
 
-PAPER_FINAL = {
+from typing import Any, Dict
+
+PAPER_FINAL: Dict[str, Dict[str, Any]] = {
     # Hua (1996) final conditions as printed (MODEL.md §6.2); speed may be u or V.
     'run01': {'capsized': False, 'speed_kn': 18.0, 'turned_deg': 0.0,
               'turning_rate_deg_s': 0.0, 'drift_deg': 0.0, 'water_t': 600.0,
@@ -18,7 +20,7 @@ PAPER_FINAL = {
               'ingress_stop_s': 31.0},
 }
 
-REFERENCE_FINAL = {
+REFERENCE_FINAL: Dict[str, Dict[str, Any]] = {
     # The founders' check of the reference reading (MODEL.md §9, RK4, dt = 0.05 s).
     'run01': {'capsized': False, 'time_to_capsize_s': None, 'speed_kn': 18.0,
               'turned_deg': 0.0, 'turning_rate_deg_s': 0.0, 'drift_deg': 0.0,

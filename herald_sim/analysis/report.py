@@ -38,7 +38,7 @@ ROW_LABELS = {
     'ingress_stop_s': 'ingress stop [s]',
 }
 
-TEXT_FIGURES = {
+TEXT_FIGURES: Dict[str, Dict[str, Tuple[str, str]]] = {
     # Figures the project material gives only in its text (not in herald_sim.paper):
     # run -> key -> (Hua as stated, MODEL.md §9 reference reading).
     'run01': {'heel_deg': ('≈ 23 (§6.3)', '23.0 (§9)'), 'max_heel_deg': ('', '24.1 (§9)')},

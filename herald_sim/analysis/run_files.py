@@ -156,7 +156,6 @@ def read_run(run_dir: Path) -> Tuple[Dict[str, Any], RunSeries]:
     """Return the summary and the series of a run directory written by ``write_run``."""
     result = _read_summary(run_dir / SUMMARY_NAME)
     columns = _read_columns(run_dir / TRAJECTORY_NAME)
-    fields = {f: columns[c] for f, c in SERIES_COLUMNS.items()}
     setup = result['setup']
     try:
         scale = restoring_scale_n_m(setup)
@@ -165,6 +164,7 @@ def read_run(run_dir: Path) -> Tuple[Dict[str, Any], RunSeries]:
                            "setup without the ship's mass, gravity and GM") from None
     if not math.isfinite(scale) or scale <= 0.0:
         raise RunFileError(run_dir / SUMMARY_NAME, f'W GM = {scale!r} is not positive')
+    fields: Dict[str, Any] = {f: columns[c] for f, c in SERIES_COLUMNS.items()}
     series = RunSeries(name=str(result['scenario']), restoring_scale_n_m=scale,
                        capsized=bool(result.get('capsized')),
                        capsize_time_s=result.get('time_to_capsize_s'),

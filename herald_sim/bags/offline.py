@@ -20,6 +20,7 @@ from herald_sim.ros.interface import (
     CLOCK_TOPIC, EVENTS_QOS, EVENTS_TOPIC, EVENTS_TYPE, MARKERS_TOPIC, SIM_TOPICS,
     STATUS_TOPIC, STREAM_QOS)
 from herald_sim.ros.messages import SimMessages
+from herald_sim.runtime.loop import Sink
 from herald_sim.runtime.offline import run, Trajectory
 from rclpy.serialization import serialize_message
 from std_msgs.msg import String
@@ -32,7 +33,7 @@ def _absolute(topic: str) -> str:
     return '/' + topic.lstrip('/')
 
 
-class BagSink:
+class BagSink(Sink):
     """A run-loop sink that writes every message into a bag (see the module docstring)."""
 
     def __init__(self, bag: BagWriter, scenario: Scenario) -> None:

@@ -68,8 +68,10 @@ def _read(bag: Path, namespace: str) -> Tuple[Odometry, Floats, EndStatus]:
     with Reader(bag) as reader:
         for connection, log_ns, raw in reader.messages():
             topic = connection.topic[len(prefix):]
+            msg: Any
             if topic in floats:
-                floats[topic][log_ns] = typestore.deserialize_cdr(raw, connection.msgtype).data
+                msg = typestore.deserialize_cdr(raw, connection.msgtype)
+                floats[topic][log_ns] = msg.data
             elif topic == 'odom':
                 msg = typestore.deserialize_cdr(raw, connection.msgtype)
                 pose, twist = msg.pose.pose, msg.twist.twist

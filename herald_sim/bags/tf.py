@@ -8,6 +8,8 @@ message, with its stamp, frames, position and orientation, through rosbags' Jazz
 typestore.
 """
 
+from typing import Any
+
 from herald_sim.ros.interface import TF_TYPE
 from rosbags.typesys import get_typestore, Stores
 
@@ -18,7 +20,7 @@ ODOMETRY_TYPE = 'nav_msgs/msg/Odometry'
 def tf_from_odometry(odometry_cdr: bytes) -> bytes:
     """Return the CDR of the TFMessage with the one transform of an Odometry (CDR)."""
     types = TYPESTORE.types
-    odom = TYPESTORE.deserialize_cdr(odometry_cdr, ODOMETRY_TYPE)
+    odom: Any = TYPESTORE.deserialize_cdr(odometry_cdr, ODOMETRY_TYPE)
     position = odom.pose.pose.position
     transform = types['geometry_msgs/msg/TransformStamped'](
         header=odom.header, child_frame_id=odom.child_frame_id,
@@ -26,4 +28,4 @@ def tf_from_odometry(odometry_cdr: bytes) -> bytes:
             translation=types['geometry_msgs/msg/Vector3'](
                 x=position.x, y=position.y, z=position.z),
             rotation=odom.pose.pose.orientation))
-    return TYPESTORE.serialize_cdr(types[TF_TYPE](transforms=[transform]), TF_TYPE)
+    return bytes(TYPESTORE.serialize_cdr(types[TF_TYPE](transforms=[transform]), TF_TYPE))

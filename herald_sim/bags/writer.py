@@ -59,7 +59,8 @@ class BagWriter:
         self.typestore = get_typestore(Stores.ROS2_JAZZY)
         self._connections: Dict[str, Any] = {}
         self.counts: Dict[str, int] = {}
-        self._tf_from_odom = tf_from_odom
+        self.tf_from_odom = tf_from_odom
+        """The odometry topic whose messages also go to /tf ('' for none)."""
         self._open = False
 
     def start(self) -> None:
@@ -72,7 +73,7 @@ class BagWriter:
         self._connections[topic] = self._writer.add_connection(
             topic, msgtype, typestore=self.typestore, offered_qos_profiles=list(offered))
         self.counts[topic] = 0
-        if topic == self._tf_from_odom and TF_TOPIC not in self._connections:
+        if topic == self.tf_from_odom and TF_TOPIC not in self._connections:
             self.add_topic(TF_TOPIC, TF_TYPE, [rosbags_qos(TF_QOS)])
 
     @property
@@ -84,7 +85,7 @@ class BagWriter:
         """Write a serialized (CDR) message with log time ``stamp_ns``."""
         self._writer.write(self._connections[topic], stamp_ns, data)
         self.counts[topic] += 1
-        if topic == self._tf_from_odom:
+        if topic == self.tf_from_odom:
             self._writer.write(self._connections[TF_TOPIC], stamp_ns, tf_from_odometry(data))
             self.counts[TF_TOPIC] += 1
 

@@ -16,9 +16,12 @@ positive ENU yaw rate), so it is minus the model's delta.
 Every function works on floats and, element-wise, on numpy arrays.  No rclpy.
 """
 
-from typing import NamedTuple, Tuple
+from typing import Any, NamedTuple, Tuple
 
 import numpy as np
+
+Real = Any
+"""A float or a numpy array of floats: every function works element-wise on both."""
 
 HALF_PI = 0.5 * np.pi
 
@@ -26,18 +29,18 @@ HALF_PI = 0.5 * np.pi
 class Quaternion(NamedTuple):
     """Unit quaternion (x, y, z, w), the order of geometry_msgs/Quaternion."""
 
-    x: float
-    y: float
-    z: float
-    w: float
+    x: Real
+    y: Real
+    z: Real
+    w: Real
 
 
 class Vector(NamedTuple):
     """A 3-vector (x, y, z)."""
 
-    x: float
-    y: float
-    z: float
+    x: Real
+    y: Real
+    z: Real
 
 
 def trim_pitch_rad(trim_by_head_m: float, length_m: float) -> float:
@@ -45,42 +48,42 @@ def trim_pitch_rad(trim_by_head_m: float, length_m: float) -> float:
     return float(np.arctan(trim_by_head_m / length_m))
 
 
-def enu_position(north_m, east_m) -> Vector:
+def enu_position(north_m: Real, east_m: Real) -> Vector:
     """Return the ENU position (E = y0, N = x0, U = 0: the model has no heave)."""
     return Vector(east_m, north_m, 0.0)
 
 
-def model_position(position: Vector) -> Tuple[float, float]:
+def model_position(position: Vector) -> Tuple[Real, Real]:
     """Return (x0 north, y0 east) of an ENU position."""
     return position.y, position.x
 
 
-def enu_yaw(psi_rad):
+def enu_yaw(psi_rad: Real) -> Real:
     """Return the ENU yaw (counter-clockwise from east) of a heading psi."""
     return HALF_PI - psi_rad
 
 
-def heading_from_enu_yaw(yaw_rad):
+def heading_from_enu_yaw(yaw_rad: Real) -> Real:
     """Return the heading psi (clockwise from north) of an ENU yaw, wrapped to [-pi, pi)."""
     return np.mod(HALF_PI - yaw_rad + np.pi, 2.0 * np.pi) - np.pi
 
 
-def roll_from_heel(phi_rad):
+def roll_from_heel(phi_rad: Real) -> Real:
     """Return the REP-103 roll of a model heel: the same number (> 0 starboard down)."""
     return phi_rad
 
 
-def ros_rudder_from_model(delta_rad):
+def ros_rudder_from_model(delta_rad: Real) -> Real:
     """Return the ROS rudder angle (> 0 port helm) of a model delta (> 0 starboard helm)."""
     return -delta_rad
 
 
-def model_rudder_from_ros(rudder_rad):
+def model_rudder_from_ros(rudder_rad: Real) -> Real:
     """Return the model delta (> 0 starboard helm) of a ROS rudder angle (> 0 port helm)."""
     return -rudder_rad
 
 
-def quaternion_from_euler(roll, pitch, yaw) -> Quaternion:
+def quaternion_from_euler(roll: Real, pitch: Real, yaw: Real) -> Quaternion:
     """Return the normalised quaternion of ZYX (yaw, then pitch, then roll) Euler angles."""
     cr, sr = np.cos(0.5 * roll), np.sin(0.5 * roll)
     cp, sp = np.cos(0.5 * pitch), np.sin(0.5 * pitch)
@@ -93,7 +96,7 @@ def quaternion_from_euler(roll, pitch, yaw) -> Quaternion:
     return Quaternion(x / norm, y / norm, z / norm, w / norm)
 
 
-def euler_from_quaternion(q: Quaternion) -> Tuple[float, float, float]:
+def euler_from_quaternion(q: Quaternion) -> Tuple[Real, Real, Real]:
     """Return (roll, pitch, yaw) of a quaternion, ZYX order, the inverse of the above."""
     x, y, z, w = q
     roll = np.arctan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
@@ -102,25 +105,25 @@ def euler_from_quaternion(q: Quaternion) -> Tuple[float, float, float]:
     return roll, pitch, yaw
 
 
-def orientation(phi_rad, psi_rad, pitch_rad) -> Quaternion:
+def orientation(phi_rad: Real, psi_rad: Real, pitch_rad: Real) -> Quaternion:
     """Return the base_link orientation in odom: roll = phi, pitch = trim, yaw = pi/2 - psi."""
     return quaternion_from_euler(roll_from_heel(phi_rad), pitch_rad, enu_yaw(psi_rad))
 
 
-def heel_and_heading(q: Quaternion) -> Tuple[float, float]:
+def heel_and_heading(q: Quaternion) -> Tuple[Real, Real]:
     """Return (phi, psi) of a base_link orientation, the inverse of ``orientation``."""
     roll, _, yaw = euler_from_quaternion(q)
     return roll, heading_from_enu_yaw(yaw)
 
 
-def body_vector(x, y_starboard, z_down, phi_rad) -> Vector:
+def body_vector(x: Real, y_starboard: Real, z_down: Real, phi_rad: Real) -> Vector:
     """Express a vector given in the model's horizontal axes in the heeled FLU base_link."""
     cos_phi, sin_phi = np.cos(phi_rad), np.sin(phi_rad)
     return Vector(x, -y_starboard * cos_phi - z_down * sin_phi,
                   y_starboard * sin_phi - z_down * cos_phi)
 
 
-def body_twist(u, v, r, p, phi_rad) -> Tuple[Vector, Vector]:
+def body_twist(u: Real, v: Real, r: Real, p: Real, phi_rad: Real) -> Tuple[Vector, Vector]:
     """
     Return (linear, angular) body velocity in base_link FLU (MODEL.md §1.3).
 
@@ -129,7 +132,8 @@ def body_twist(u, v, r, p, phi_rad) -> Tuple[Vector, Vector]:
     return body_vector(u, v, 0.0, phi_rad), body_vector(p, 0.0, r, phi_rad)
 
 
-def model_rates(linear: Vector, angular: Vector, phi_rad) -> Tuple[float, float, float, float]:
+def model_rates(linear: Vector, angular: Vector,
+                phi_rad: Real) -> Tuple[Real, Real, Real, Real]:
     """Return (u, v, r, p) of a base_link twist at heel phi, the inverse of ``body_twist``."""
     cos_phi, sin_phi = np.cos(phi_rad), np.sin(phi_rad)
     v = linear.z * sin_phi - linear.y * cos_phi
@@ -137,7 +141,8 @@ def model_rates(linear: Vector, angular: Vector, phi_rad) -> Tuple[float, float,
     return linear.x, v, r, angular.x
 
 
-def specific_force(du, dv, u, v, r, phi_rad, gravity_m_s2) -> Vector:
+def specific_force(du: Real, dv: Real, u: Real, v: Real, r: Real, phi_rad: Real,
+                   gravity_m_s2: float) -> Vector:
     """
     Return what an accelerometer at G reports in base_link: acceleration minus gravity.
 

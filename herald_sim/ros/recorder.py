@@ -43,6 +43,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
+from rclpy.subscription import Subscription
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability
 from rosbags.interfaces import QosTime
 from rosgraph_msgs.msg import Clock
@@ -157,14 +158,14 @@ class Recorder(Node):
             self.custom_data = scenario_custom_data(
                 self.params['scenario'], self.params['model_file'],
                 self.params['overrides'])
-        self.writer: Optional[BagWriter] = None
+        self.writer = BagWriter(self.output, self.compression)
         self.stamp_kinds: Dict[str, str] = {}
         self.sim_counts: Dict[str, int] = {}
         self.sim_time = SimTimeLog()
         self.pending: deque = deque()
         self.end_seen_at: Optional[float] = None
         self.last_arrival = time.monotonic()
-        self._recorded = []
+        self._recorded: List[Tuple[str, Subscription]] = []
         self._progress = self.create_publisher(Clock, PROGRESS_TOPIC, rclpy_qos(PROGRESS_QOS))
         self._progress_msg = Clock()
 
@@ -193,7 +194,7 @@ class Recorder(Node):
     def start(self, types: Dict[str, str]) -> None:
         """Create the bag, one connection per topic, and subscribe to every topic."""
         tf_from = self.odom_topic if self.odom_topic in types and TF_TOPIC not in types else ''
-        self.writer = BagWriter(self.output, self.compression, tf_from_odom=tf_from)
+        self.writer.tf_from_odom = tf_from
         self.writer.start()
         for topic, msgtype in types.items():
             offered = [info.qos_profile for info in self.get_publishers_info_by_topic(topic)]

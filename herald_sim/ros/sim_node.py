@@ -30,7 +30,7 @@ import json
 import math
 from pathlib import Path
 import time
-from typing import Optional
+from typing import Any, Dict, Optional
 
 from diagnostic_msgs.msg import DiagnosticArray
 from herald_sim.config import load_scenario
@@ -53,6 +53,7 @@ from rcl_interfaces.msg import (
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.timer import Timer
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64, Float64MultiArray
@@ -186,7 +187,8 @@ class SimNode(Node, Sink):
         self.create_service(Trigger, 'reset', self._on_reset)
         self.create_service(SetBool, 'pause', self._on_pause)
         self.paused = self.get_parameter('start_paused').value
-        self._timer = None
+        self._timer: Optional[Timer] = None
+        self._written_ticks = -1
         self._lateness_ns = np.zeros(LATENESS_SAMPLES)
         self._start_run(self.settings.build_simulator())
         self._configure_loop()
@@ -206,8 +208,8 @@ class SimNode(Node, Sink):
         """Validate a change as a whole; apply all of it or nothing."""
         if any(p.name == 'use_sim_time' and p.value for p in parameters):
             return rejected(SIM_TIME_REASON)
-        changes = {p.name: tuple(p.value) if p.name == 'overrides' else p.value
-                   for p in parameters if p.name in SETTING_NAMES}
+        changes: Dict[str, Any] = {p.name: tuple(p.value) if p.name == 'overrides' else p.value
+                                   for p in parameters if p.name in SETTING_NAMES}
         settings = replace(self.settings, **changes)
         try:
             settings.check()
@@ -391,7 +393,7 @@ class SimNode(Node, Sink):
             self._timer = self.create_timer(self._timer_period_ns / NANOSECONDS, self._on_timer)
 
     def _on_timer(self) -> None:
-        if not self.running or not self.recorders_keep_up():
+        if not self.running or not self.recorders_keep_up() or self._timer is None:
             return
         lateness_ns = self._timer_period_ns - self._timer.time_until_next_call()
         self._lateness_ns[self._timer_ticks % LATENESS_SAMPLES] = lateness_ns
