@@ -34,7 +34,7 @@ def custom_data(bag: Path) -> Dict[str, str]:
 
 
 def restoring_scale_n_m(setup: dict) -> float:
-    """Return W GM of a scenario setup as ``config.scenario_to_dict`` writes it."""
+    """Return W GM of a scenario setup as ``config.scenario_setup`` writes it."""
     ship = setup['model']['ship']
     return ship['mass_t'] * TONNE_KG * ship['gravity_m_s2'] * ship['gm_m']
 

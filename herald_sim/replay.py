@@ -22,9 +22,8 @@ import time
 from typing import Dict, List, Optional, Sequence
 
 from herald_sim.bag_series import series_from_bag
-from herald_sim.config import ConfigError, load_scenario
+from herald_sim.config import ConfigError, load_scenario, scenario_path
 from herald_sim.figures import draw_run_figure
-from herald_sim.resources import scenario_path
 from herald_sim.ros.names import COMPRESSIONS
 import yaml
 

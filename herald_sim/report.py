@@ -19,7 +19,7 @@ from herald_sim.cli import _cell, runs_table, TABLE_FIGURES
 from herald_sim.config import ConfigError, edge_key, load_scenario
 from herald_sim.figures import draw_run_figure
 from herald_sim.model.dynamics import STATE_NAMES, STATE_UNITS
-from herald_sim.model.particulars import ModelConfig, ModelOptions, ShipParticulars
+from herald_sim.model.particulars import ModelConfig, resolve_derived, ShipParticulars
 from herald_sim.model.simulation import Scenario
 from herald_sim.model.units import KNOT_M_S, TONNE_KG
 from herald_sim.paper import PAPER_FINAL, REFERENCE_FINAL
@@ -52,11 +52,15 @@ TEXT_FIGURES = {
     'run04': {'heel_deg': ('', '25 (§9)'), 'max_heel_deg': ('', '32.6 at 44 s (§9)')},
 }
 
+REFERENCE_OPTIONS = resolve_derived(ModelConfig()).options
+"""The reference reading of MODEL.md §8, derived values (G_g) computed."""
+
 MODELLING_CHOICES = (
     # (choice of the reference reading, MODEL.md section, key in summary['options'] or
     # a Scenario attribute, reference value)
     ('G_g = −1.11 m in eq. (16): minus the G-deck freeboard, the added-buoyancy couple '
-     '(g_g_m null: derived from ship.deck_freeboard_m)', '§3.6', 'g_g_m', None),
+     '(g_g_m null: derived from ship.deck_freeboard_m)', '§3.6', 'g_g_m',
+     REFERENCE_OPTIONS.g_g_m),
     ('small heel: the free-surface regime, K_w linear in tan φ below φ_t, so an upright '
      'ship with water on deck stays upright unless disturbed', '§3.6', None, None),
     ('GZ: the smooth C¹ curve (linear to 25°, peak 0.875 m at 34°, zero at 57°)',
@@ -232,7 +236,7 @@ def _option_text(key: str, value) -> Tuple[str, str]:
 
 
 def _options_table(options: dict) -> List[str]:
-    reference = ModelOptions()
+    reference = REFERENCE_OPTIONS
     lines = ['| option | this run | reference (MODEL.md §8) |', '|---|---|---|']
     for key, value in options.items():
         file_key, shown = _option_text(key, value)

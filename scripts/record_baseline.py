@@ -14,9 +14,9 @@ the refactored code with it.
 
 import argparse
 import json
+from pathlib import Path
 import subprocess
 import sys
-from pathlib import Path
 
 from herald_sim.config import load_scenario
 from herald_sim.model.trajectory import run, summary
@@ -76,7 +76,8 @@ def main() -> int:
               f'{" (with uncommitted changes)" if dirty else ""} by scripts/record_baseline.py. '
               'A baseline of the old code kept while refactoring it, not a result. '
               + args.label)
-    args.out.write_text(json.dumps({'header': header, 'cases': cases}, separators=(',', ':')) + '\n')
+    text = json.dumps({'header': header, 'cases': cases}, separators=(',', ':'))
+    args.out.write_text(text + '\n')
     print(f'{args.out}: {len(cases)} runs', file=sys.stderr)
     return 0
 

@@ -11,8 +11,8 @@ from pathlib import Path
 import random
 
 from herald_sim.analysis import FIELDS
+from herald_sim.config import config_dir
 from herald_sim.replay import replay
-from herald_sim.resources import config_dir
 from herald_sim.ros.offline_bag import write_offline_bag
 from herald_sim.scene import mesh_volume_m3
 from mcap.reader import make_reader

@@ -117,7 +117,7 @@ def test_installed_package_finds_installed_config(colcon_install, tmp_path):
         p for p in [str(prefix), env.get('AMENT_PREFIX_PATH', '')] if p)
     env['PYTHONPATH'] = os.pathsep.join(
         p for p in [str(site), env.get('PYTHONPATH', '')] if p)
-    code = ('import herald_sim.resources as r; '
+    code = ('import herald_sim.config.resources as r; '
             'print(r.config_dir()); print(r.__file__)')
     result = subprocess.run(
         [sys.executable, '-c', code], cwd=str(tmp_path), env=env,

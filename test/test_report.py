@@ -6,12 +6,11 @@ import sys
 import xml.etree.ElementTree as ElementTree
 
 from herald_sim import cli
-from herald_sim.config import edge_key, load_scenario
+from herald_sim.config import edge_key, load_scenario, scenario_path
 from herald_sim.figures import PANEL_TITLES
 from herald_sim.model.trajectory import run
 from herald_sim.report import (
     MODELLING_CHOICES, read_series, ReportError, write_report, write_runs_report)
-from herald_sim.resources import scenario_path
 from herald_sim.series import RunSeries
 import numpy as np
 import pytest

@@ -1,11 +1,11 @@
-"""Tests for herald_sim.resources: where the config directory is found."""
+"""Tests for herald_sim.config.resources: where the config directory is found."""
 
 import os
 from pathlib import Path
 import subprocess
 import sys
 
-from herald_sim import resources
+from herald_sim.config import resources
 import pytest
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
@@ -24,8 +24,8 @@ def make_ament_prefix(prefix, with_config=True):
 
 
 def make_checkout(root):
-    """Lay out a fake source checkout: package.xml, config/, herald_sim/resources.py."""
-    (root / 'herald_sim').mkdir(parents=True)
+    """Lay out a fake source checkout: package.xml, config/, herald_sim/config/."""
+    (root / 'herald_sim' / 'config').mkdir(parents=True)
     (root / 'package.xml').write_text('<package/>\n')
     (root / 'config' / 'scenarios').mkdir(parents=True)
     return root / 'config'
@@ -37,7 +37,8 @@ def isolated(monkeypatch, tmp_path):
     monkeypatch.delenv(resources.ENV_VAR, raising=False)
     monkeypatch.setenv('AMENT_PREFIX_PATH', str(tmp_path / 'no_prefix'))
     monkeypatch.setattr(
-        resources, '__file__', str(tmp_path / 'nowhere' / 'herald_sim' / 'resources.py'))
+        resources, '__file__',
+        str(tmp_path / 'nowhere' / 'herald_sim' / 'config' / 'resources.py'))
     monkeypatch.setattr(sys, 'prefix', str(tmp_path / 'no_sys_prefix'))
     return tmp_path
 
@@ -68,7 +69,7 @@ def test_ament_index_before_source_checkout(isolated, monkeypatch):
     config = make_ament_prefix(isolated / 'prefix')
     checkout = make_checkout(isolated / 'checkout')
     monkeypatch.setattr(
-        resources, '__file__', str(checkout.parent / 'herald_sim' / 'resources.py'))
+        resources, '__file__', str(checkout.parent / 'herald_sim' / 'config' / 'resources.py'))
     # The first prefix on AMENT_PREFIX_PATH that holds the package wins.
     monkeypatch.setenv(
         'AMENT_PREFIX_PATH', os.pathsep.join([str(isolated / 'empty'), str(isolated / 'prefix')]))
@@ -80,7 +81,7 @@ def test_ament_share_without_config_falls_back_to_checkout(isolated, monkeypatch
     monkeypatch.setenv('AMENT_PREFIX_PATH', str(isolated / 'prefix'))
     checkout = make_checkout(isolated / 'checkout')
     monkeypatch.setattr(
-        resources, '__file__', str(checkout.parent / 'herald_sim' / 'resources.py'))
+        resources, '__file__', str(checkout.parent / 'herald_sim' / 'config' / 'resources.py'))
     assert resources.config_dir() == checkout.resolve()
 
 
@@ -88,7 +89,7 @@ def test_unset_ament_prefix_path_falls_back_to_checkout(isolated, monkeypatch):
     monkeypatch.delenv('AMENT_PREFIX_PATH', raising=False)
     checkout = make_checkout(isolated / 'checkout')
     monkeypatch.setattr(
-        resources, '__file__', str(checkout.parent / 'herald_sim' / 'resources.py'))
+        resources, '__file__', str(checkout.parent / 'herald_sim' / 'config' / 'resources.py'))
     assert resources.config_dir() == checkout.resolve()
 
 
@@ -98,16 +99,17 @@ def test_no_ament_index_python(isolated, monkeypatch):
     monkeypatch.setitem(sys.modules, 'ament_index_python.packages', None)
     checkout = make_checkout(isolated / 'checkout')
     monkeypatch.setattr(
-        resources, '__file__', str(checkout.parent / 'herald_sim' / 'resources.py'))
+        resources, '__file__', str(checkout.parent / 'herald_sim' / 'config' / 'resources.py'))
     assert resources.config_dir() == checkout.resolve()
 
 
 def test_config_dir_beside_package_needs_package_xml(isolated, monkeypatch):
     # site-packages/config next to an installed herald_sim is not a checkout.
     site = isolated / 'site-packages'
-    (site / 'herald_sim').mkdir(parents=True)
+    (site / 'herald_sim' / 'config').mkdir(parents=True)
     (site / 'config').mkdir()
-    monkeypatch.setattr(resources, '__file__', str(site / 'herald_sim' / 'resources.py'))
+    monkeypatch.setattr(resources, '__file__',
+                        str(site / 'herald_sim' / 'config' / 'resources.py'))
     with pytest.raises(FileNotFoundError):
         resources.config_dir()
 
@@ -118,7 +120,7 @@ def test_sys_prefix_share_is_last(isolated, monkeypatch):
     assert resources.config_dir() == prefix_config.resolve()
     checkout = make_checkout(isolated / 'checkout')
     monkeypatch.setattr(
-        resources, '__file__', str(checkout.parent / 'herald_sim' / 'resources.py'))
+        resources, '__file__', str(checkout.parent / 'herald_sim' / 'config' / 'resources.py'))
     assert resources.config_dir() == checkout.resolve()
 
 
@@ -192,7 +194,7 @@ def test_real_checkout_config():
         pytest.skip('no config/ in this checkout yet')
     env = dict(os.environ)
     env.pop(resources.ENV_VAR, None)
-    code = 'from herald_sim.resources import config_dir; print(config_dir())'
+    code = 'from herald_sim.config import config_dir; print(config_dir())'
     out = subprocess.run(
         [sys.executable, '-c', code], env=env, cwd=str(REPO_ROOT),
         capture_output=True, text=True, timeout=120)
@@ -204,9 +206,9 @@ def test_real_checkout_config():
 
 
 def test_import_does_not_load_rclpy():
-    code = ('import sys, herald_sim.resources; '
-            'sys.exit(1 if "rclpy" in sys.modules else 0)')
+    code = ('import sys, herald_sim.config; '
+            'sys.exit(1 if {"rclpy", "matplotlib", "rosbags"} & set(sys.modules) else 0)')
     out = subprocess.run(
         [sys.executable, '-c', code], cwd=str(REPO_ROOT),
         capture_output=True, text=True, timeout=120)
-    assert out.returncode == 0, out.stderr or 'herald_sim.resources imported rclpy'
+    assert out.returncode == 0, out.stderr or 'herald_sim.config imported rclpy or plotting'

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import math
 
 from herald_sim.model import box_deck
-from herald_sim.model.particulars import ModelConfig
+from herald_sim.model.particulars import known, ModelConfig, resolve_derived
 
 MAX_WATER_HEEL_RAD = math.radians(85.0)
 """The wedge formulas are valid for 0 < |phi| < 90 deg; beyond 85 deg they are held."""
@@ -63,10 +63,10 @@ class DeckWater:
 
     @classmethod
     def from_config(cls, config: ModelConfig) -> 'DeckWater':
-        """Build from the ship particulars and the water options."""
+        """Build from the ship particulars and the water options (G_g derived if None)."""
+        config = resolve_derived(config)
         ship, options = config.ship, config.options
-        g_g = -ship.deck_freeboard_m if options.g_g_m is None else options.g_g_m
-        return cls(options.water_formula, ship.breadth_m, ship.tan_trim, g_g,
+        return cls(options.water_formula, ship.breadth_m, ship.tan_trim, known(options.g_g_m),
                    options.cosphi_in_kw, ship.water_density_kg_m3, ship.gravity_m_s2,
                    box_deck.BoxDeck(ship.deck_length_m, ship.breadth_m))
 

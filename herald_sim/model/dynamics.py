@@ -33,7 +33,7 @@ from typing import NamedTuple, Sequence
 
 from herald_sim.model.deck_water import DeckWater
 from herald_sim.model.hydrostatics import gz_m, lateral_force_depth_m
-from herald_sim.model.particulars import ModelConfig
+from herald_sim.model.particulars import known, ModelConfig, resolve_derived
 
 STATE_NAMES = ('u', 'v', 'r', 'phi', 'p', 'psi', 'x0', 'y0', 'm_w', 'delta')
 STATE_UNITS = ('m/s', 'm/s', 'rad/s', 'rad', 'rad/s', 'rad', 'm', 'm', 'kg', 'rad')
@@ -87,6 +87,7 @@ class ShipDynamics:
 
     def __init__(self, config: ModelConfig, freeze_turning: bool = False,
                  current: Current = Current()) -> None:
+        config = resolve_derived(config)
         self.config = config
         self.freeze_turning = freeze_turning
         self.current = current
@@ -131,15 +132,15 @@ class ShipDynamics:
         self._ingress_drag = opt.ingress_momentum_drag
         self.water = DeckWater.from_config(config)
         # MMG rudder (Hirano §2.5).
-        self._rudder_q = 0.5 * rho * rudder.area_m2 * rudder.lift_slope_f_alpha
-        a_h = rudder.hull_interaction_a_h
+        self._rudder_q = 0.5 * rho * known(rudder.area_m2) * rudder.lift_slope_f_alpha
+        a_h = known(rudder.hull_interaction_a_h)
         self._rudder_x = 1.0 - rudder.thrust_deduction_t_r
         self._rudder_y = 1.0 + a_h
         self._rudder_n = (rudder.x_r_over_length + a_h * rudder.x_h_over_length) * length
-        self._rudder_k = (1.0 + a_h) * rudder.z_r_m
+        self._rudder_k = (1.0 + a_h) * known(rudder.z_r_m)
         self._rudder_inflow = opt.rudder_inflow
         self._rudder_l = rudder.l_r_over_length * length
-        self._gamma_r = rudder.flow_straightening_gamma_r
+        self._gamma_r = known(rudder.flow_straightening_gamma_r)
         self._rudder_max = rudder.max_angle_rad
         self._rudder_rate = rudder.max_rate_rad_s
         self._rudder_tau = rudder.servo_time_constant_s

@@ -13,6 +13,9 @@ KNOT_M_S = 1852.0 / 3600.0
 TONNE_KG = 1000.0
 """One tonne in kg."""
 
+DEGREE_RAD = math.pi / 180.0
+"""One degree in rad; ``x * DEGREE_RAD`` equals ``math.radians(x)`` to the bit."""
+
 
 def knots_to_m_s(speed_kn: float) -> float:
     """Convert a speed in knots to m/s."""

@@ -30,7 +30,7 @@ from typing import Dict, List, Optional, Tuple
 
 from diagnostic_msgs.msg import DiagnosticArray
 from herald_sim.bag_tf import tf_from_odometry, TF_QOS, TF_TYPE
-from herald_sim.config import ConfigError, load_scenario, scenario_to_dict
+from herald_sim.config import ConfigError, load_scenario, scenario_setup
 from herald_sim.model.trajectory import MODEL_VERSION
 from herald_sim.ros.messages import NANOSECONDS, status_values
 from herald_sim.ros.names import (
@@ -114,7 +114,7 @@ def scenario_custom_data(name_or_path: str, model_file: str, overrides) -> Dict[
             'overrides': json.dumps(list(overrides)),
             'model_options': json.dumps(dataclasses.asdict(scenario.config.options)),
             'model_version': MODEL_VERSION,
-            'scenario_setup': json.dumps(scenario_to_dict(scenario))}
+            'scenario_setup': json.dumps(scenario_setup(scenario))}
     return {CUSTOM_DATA_PREFIX + key: value for key, value in data.items()}
 
 

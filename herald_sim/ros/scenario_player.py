@@ -22,10 +22,9 @@ import time
 from typing import List, Optional
 
 from diagnostic_msgs.msg import DiagnosticArray
-from herald_sim.config import load_scenario
+from herald_sim.config import load_scenario, scenario_path
 from herald_sim.frames import ros_rudder_from_model
 from herald_sim.model.simulation import Command
-from herald_sim.resources import scenario_path
 from herald_sim.ros.messages import status_values
 from herald_sim.ros.names import (
     CAPSIZED, END_EVENT, ERROR, EVENTS_TOPIC, FINISHED, RECORDED_TOPICS, RUDDER_CMD_TOPIC,

@@ -16,8 +16,13 @@ The config directory is looked up, in this order:
 
 import os
 from pathlib import Path
+import re
 import sys
 from typing import List, Optional, Tuple
+
+from herald_sim.config.errors import excerpt
+from herald_sim.config.yaml_safe import path_problem
+from herald_sim.model.simulation import SCENARIO_NAME_PATTERN
 
 PACKAGE_NAME = 'herald_sim'
 ENV_VAR = 'HERALD_SIM_CONFIG_DIR'
@@ -45,7 +50,7 @@ def _ament_config_dir() -> Tuple[Optional[Path], str]:
 
 def _source_config_dir() -> Tuple[Optional[Path], str]:
     """Return (config dir of the source checkout or None, description)."""
-    root = Path(__file__).resolve().parent.parent
+    root = Path(__file__).resolve().parent.parent.parent  # <repo>/herald_sim/config/
     candidate = root / 'config'
     # Only a real checkout counts: its root holds package.xml beside config/.
     if candidate.is_dir() and (root / 'package.xml').is_file():
@@ -97,26 +102,32 @@ def scenario_path(name_or_path: str) -> Path:
     """
     Resolve a scenario given as a file path or as a name such as ``run02``.
 
-    An existing file path is returned as is (made absolute). Otherwise the
-    argument is a scenario name: ``config_dir()/scenarios/<name>.yaml`` (a
-    trailing ``.yaml`` on the name is accepted).
+    An existing regular file is returned as is (made absolute). Otherwise the
+    argument is a scenario name (``[A-Za-z0-9_-]{1,64}``):
+    ``config_dir()/scenarios/<name>.yaml`` (a trailing ``.yaml`` is accepted).
+    Strings too long to be a path touch no file system call.
 
     :raises FileNotFoundError: if neither exists; the message lists the
         available scenario names.
     """
-    as_path = Path(name_or_path).expanduser()
-    if as_path.is_file():
-        return as_path.resolve()
+    text = str(name_or_path)
+    problem = path_problem(text)
+    if problem is None:
+        try:
+            as_path = Path(text).expanduser()
+            if as_path.is_file():
+                return as_path.resolve()
+        except (OSError, RuntimeError):  # unreadable directory, unknown ~user
+            pass
 
-    name = str(name_or_path)
-    if name.endswith(SCENARIO_SUFFIX):
-        name = name[:-len(SCENARIO_SUFFIX)]
+    name = text[:-len(SCENARIO_SUFFIX)] if text.endswith(SCENARIO_SUFFIX) else text
     scenarios = config_dir() / 'scenarios'
-    if name and '/' not in name and os.sep not in name:
+    if re.fullmatch(SCENARIO_NAME_PATTERN, name):
         candidate = scenarios / (name + SCENARIO_SUFFIX)
         if candidate.is_file():
             return candidate.resolve()
     available = scenario_names()
-    raise FileNotFoundError(
-        'scenario {!r} is neither a file nor a scenario in {}; available: {}'.format(
-            name_or_path, scenarios, ', '.join(available) if available else '(none)'))
+    raise FileNotFoundError('scenario {} is neither a file nor a scenario in {}{}; '
+                            'available: {}'.format(
+                                excerpt(text), scenarios, f' ({problem})' if problem else '',
+                                ', '.join(available) if available else '(none)'))
