@@ -212,3 +212,13 @@ def test_import_does_not_load_rclpy():
         [sys.executable, '-c', code], cwd=str(REPO_ROOT),
         capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr or 'herald_sim.config imported rclpy or plotting'
+
+
+@pytest.mark.parametrize('given', ['a' * 5000, 'a/' * 3000, 'run\x0002', 'run02\udcff',
+                                   '../scenarios/run02', '/etc', ''])
+def test_bad_names_are_not_found_without_os_errors(scenarios, given):
+    """Over-long, NUL-bearing or path-like names are not found (no ENAMETOOLONG escapes)."""
+    with pytest.raises(FileNotFoundError) as info:
+        resources.scenario_path(given)
+    assert 'available: accident1987, run02' in str(info.value)
+    assert 'a' * 41 not in str(info.value)
