@@ -1,0 +1,88 @@
+"""
+The configuration refactor leaves the model's results as they were (issue 7).
+
+``test/data/baseline_issue7.json`` was recorded from the code before the refactor
+(its header names the commit; format: ``scripts/record_baseline.py``).  With the
+rounded literals the old model file held pinned by overrides (A_R = 12.72 m2,
+a_H = 0.176, gamma_R = 0.48, z_R = 6.88 m), every case (the 13 scenarios and 16
+option variants) gives every summary figure and every decimated state, input and
+load equal to the baseline within 1e-12 relative.  G_g, null in the old file, is now
+resolved to -deck_freeboard_m = -1.11 m in the summary's options, the value the old
+model computed from null.
+
+Without the pins the 12 paper runs are still identical: their rudder is at 0 deg
+and ``rudder_inflow`` is off, so the rudder force, the only user of the derived
+rudder data, is zero (MODEL.md §3.4).
+"""
+
+import json
+import math
+from pathlib import Path
+
+from herald_sim.config import load_scenario
+from herald_sim.model.trajectory import run, summary
+import numpy as np
+import pytest
+
+BASELINE = json.loads((Path(__file__).resolve().parent / 'data' / 'baseline_issue7.json')
+                      .read_text())
+CASES = BASELINE['cases']
+OLD_LITERALS = ('rudder.area_m2=12.72', 'rudder.hull_interaction_a_h=0.176',
+                'rudder.flow_straightening_gamma_r=0.48', 'rudder.z_r_m=6.88')
+RTOL = 1e-12
+PAPER_RUNS = tuple(f'run{i:02d}' for i in range(1, 13))
+
+
+def case_id(case):
+    """Name a baseline case: scenario, integrator and overrides."""
+    return '-'.join([case['scenario'], case['integrator'], *case['overrides']])
+
+
+def assert_same(ours, theirs, path='summary'):
+    """Assert nested summaries equal: numbers within RTOL, everything else exactly."""
+    if isinstance(theirs, dict):
+        assert isinstance(ours, dict) and set(ours) == set(theirs), path
+        for key in theirs:
+            assert_same(ours[key], theirs[key], f'{path}.{key}')
+    elif isinstance(theirs, float) and not isinstance(ours, bool):
+        assert isinstance(ours, float), path
+        assert math.isclose(ours, theirs, rel_tol=RTOL, abs_tol=0.0), (path, ours, theirs)
+    else:
+        assert ours == theirs, (path, ours, theirs)
+
+
+def compare(case, overrides):
+    """Run a baseline case with extra overrides; compare it with the recorded one."""
+    scenario = load_scenario(case['scenario'], None, list(case['overrides']) + list(overrides))
+    traj = run(scenario, case['dt_s'], case['integrator'])
+    expected = json.loads(json.dumps(case['summary']))
+    if expected['options']['g_g_m'] is None:   # null in the old file: derived there too
+        expected['options']['g_g_m'] = -scenario.config.ship.deck_freeboard_m
+    assert_same(summary(traj), expected)
+    rows = case['rows']
+    assert len(traj.time_s) == rows[-1] + 1
+    np.testing.assert_allclose(traj.time_s[rows], case['time_s'], rtol=RTOL, atol=0.0)
+    for name in ('states', 'inputs', 'loads'):
+        np.testing.assert_allclose(np.asarray(getattr(traj, name))[rows], case[name],
+                                   rtol=RTOL, atol=0.0, err_msg=name)
+
+
+def test_baseline_covers_every_scenario():
+    """The baseline holds the 13 packaged scenarios and 16 option variants."""
+    assert len(CASES) == 29
+    assert {c['scenario'] for c in CASES if not c['overrides']} == {*PAPER_RUNS, 'accident1987'}
+
+
+@pytest.mark.parametrize('case', CASES, ids=[case_id(c) for c in CASES])
+def test_old_literals_reproduce_the_baseline(case):
+    """With the old rounded literals pinned, every figure and state is the baseline's."""
+    compare(case, OLD_LITERALS)
+
+
+UNPINNED = [c for c in CASES if c['scenario'] in PAPER_RUNS and not c['overrides']]
+
+
+@pytest.mark.parametrize('case', UNPINNED, ids=[case_id(c) for c in UNPINNED])
+def test_paper_runs_do_not_depend_on_the_rudder_data(case):
+    """The 12 paper runs (rudder 0 deg, no inflow term) are unchanged by derived values."""
+    compare(case, ())
