@@ -44,7 +44,8 @@ def config_files(root):
 def find_installed_package(prefix):
     """Return the site-packages (or dist-packages) directory holding herald_sim."""
     candidates = sorted(
-        p.parent.parent for p in prefix.rglob('{}/resources.py'.format(PACKAGE))
+        p.parent.parent.parent
+        for p in prefix.rglob('{}/config/resources.py'.format(PACKAGE))
         if 'share' not in p.relative_to(prefix).parts)
     assert len(candidates) == 1, 'expected one installed herald_sim, found {}'.format(
         candidates)

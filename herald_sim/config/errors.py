@@ -11,6 +11,10 @@ import re
 from typing import Any, Iterable, Tuple, Union
 
 EXCERPT_CHARS = 40
+FILE_KEY = '(file)'
+"""Key of an error about a file as a whole (cannot be read, is not YAML)."""
+TOP_KEY = '(top level)'
+"""Key of an error about the whole document."""
 _NAME = re.compile(r'[A-Za-z_][A-Za-z0-9_]{0,63}')
 
 KeyPath = Tuple[Union[str, int], ...]

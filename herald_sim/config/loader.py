@@ -18,18 +18,18 @@ from pathlib import Path
 import re
 from typing import Any, Dict, Iterable, List, Optional, Type, TypeVar, Union
 
-from herald_sim.config.errors import ConfigError, dotted, excerpt, KeyPath, kind_of
+from herald_sim.config.errors import (
+    ConfigError, dotted, excerpt, FILE_KEY, KeyPath, kind_of, TOP_KEY)
 from herald_sim.config.overrides import apply_overrides, parse_overrides
 from herald_sim.config.resources import config_dir, scenario_path
 from herald_sim.config.schema import file_fields, FileField, to_file_number
-from herald_sim.config.yaml_safe import excerpt_path, FILE_KEY, parse_yaml, read_text
+from herald_sim.config.yaml_safe import excerpt_path, parse_yaml, read_text
 from herald_sim.model.fields import (
     CHOICE, ENTRIES, FLAG, NUMBER, SECTION, TEXT, TEXTS)
 from herald_sim.model.particulars import ModelConfig, resolve_derived
 from herald_sim.model.simulation import Scenario
 
 T = TypeVar('T')
-TOP = '(top level)'
 
 
 class Origin:
@@ -51,7 +51,7 @@ class Origin:
 
     def error(self, path: KeyPath, problem: str) -> ConfigError:
         """Return the ConfigError of the value at ``path``."""
-        return ConfigError(self.source(path), dotted(path) or TOP, problem)
+        return ConfigError(self.source(path), dotted(path) or TOP_KEY, problem)
 
     def blame(self, *paths: KeyPath) -> KeyPath:
         """Return, of keys that disagree, the one set by --set, else one in the file."""
@@ -92,13 +92,13 @@ def _number(ff: FileField, raw: Any, origin: Origin, path: KeyPath) -> Optional[
     expected = (f'expected a number in [{ff.low:.6g}, {ff.high:.6g}]'
                 + (f' {ff.unit}' if ff.unit and ff.unit != '1' else '')
                 + (' or null' if spec.optional else ''))
-    if isinstance(raw, bool) or not isinstance(raw, (int, float)):
-        raise origin.error(path, f'{expected}, got {excerpt(raw)}')
-    try:
-        value = float(raw) * ff.factor
-    except OverflowError:
-        raise origin.error(path, f'{expected}, got {excerpt(raw)}') from None
-    if not spec.in_range(value):
+    value = None
+    if isinstance(raw, (int, float)) and not isinstance(raw, bool):
+        try:
+            value = float(raw) * ff.factor
+        except OverflowError:  # an integer beyond the float range
+            pass
+    if value is None or not spec.in_range(value):
         raise origin.error(path, f'{expected}, got {excerpt(raw)}')
     return value
 
@@ -189,7 +189,7 @@ def build(cls: Type[T], raw: Any, origin: Origin, path: KeyPath = (), base: Any 
             raise origin.error(path + (ff.key,), 'missing' + _required_hint(ff))
         else:
             values[ff.name] = fallback
-    return cls(**values)  # type: ignore[call-arg]
+    return cls(**values)
 
 
 def _required_hint(ff: FileField) -> str:

@@ -20,7 +20,8 @@ from pathlib import Path
 import stat
 from typing import Any, Dict, List, Optional, Union
 
-from herald_sim.config.errors import clip, ConfigError, dotted, excerpt, KeyPath
+from herald_sim.config.errors import (
+    clip, ConfigError, dotted, excerpt, FILE_KEY, KeyPath, TOP_KEY)
 import yaml
 
 MAX_FILE_BYTES = 1 << 20
@@ -33,7 +34,6 @@ MAX_PATH_CHARS = 4096
 MAX_NAME_BYTES = 255
 """Longest path and longest path component (PATH_MAX and NAME_MAX of Linux)."""
 
-FILE_KEY = '(file)'
 _PARSER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
 _SCALAR_TAGS = {'tag:yaml.org,2002:' + name: name
                 for name in ('null', 'bool', 'int', 'float', 'str', 'timestamp')}
@@ -60,6 +60,8 @@ def path_problem(text: str) -> Optional[str]:
 
 def read_text(path: Union[str, Path]) -> str:
     """Return the text of a regular file of at most MAX_FILE_BYTES, UTF-8 encoded."""
+    if not isinstance(path, (str, Path)):  # an int would be taken for a file descriptor
+        raise ConfigError(excerpt(path), FILE_KEY, 'expected a file path')
     source = excerpt_path(path)
     problem = path_problem(str(path))
     if problem:
@@ -163,7 +165,7 @@ def _compose(parser: Any, source: str, root: KeyPath) -> Any:
     nodes = 0
 
     def fail(path: KeyPath, line: int, problem: str) -> ConfigError:
-        return ConfigError(source, dotted(path) or '(top level)', f'line {line}: {problem}')
+        return ConfigError(source, dotted(path) or TOP_KEY, f'line {line}: {problem}')
 
     def add(value: Any, line: int) -> None:
         if not stack:
@@ -239,9 +241,10 @@ def _yaml_problem(error: yaml.YAMLError) -> str:
     """Describe a YAML error by its problem and position, without quoting the file."""
     problem = getattr(error, 'problem', None) or getattr(error, 'reason', None)
     mark = getattr(error, 'problem_mark', None)
+    position = getattr(error, 'position', None)
     text = clip(problem, 80) if isinstance(problem, str) else type(error).__name__
     if mark is not None:
         text += f' at line {mark.line + 1}, column {mark.column + 1}'
-    elif getattr(error, 'position', None) is not None:
-        text += f' at character {error.position}'  # type: ignore[attr-defined]
+    elif position is not None:
+        text += f' at character {position}'
     return text

@@ -8,7 +8,7 @@ state interpolated linearly to the crossing.
 
 from dataclasses import dataclass
 import math
-from typing import Optional, Tuple
+from typing import List, Optional, Tuple
 
 from herald_sim.model.dynamics import (
     Current, Inputs, Loads, PHI, ShipDynamics, U, V)
@@ -52,7 +52,7 @@ class InitialState:
         'Rudder angle at t = 0, starboard helm > 0; within the rudder angle limit',
         'rad', -45.0 * DEGREE_RAD, 45.0 * DEGREE_RAD, 0.0)
 
-    def vector(self) -> list:
+    def vector(self) -> List[float]:
         """Return the state vector of ``dynamics.STATE_NAMES``."""
         return [self.speed_m_s * math.cos(self.drift_rad),
                 -self.speed_m_s * math.sin(self.drift_rad),
