@@ -113,7 +113,7 @@ log "installing requirements.txt (pinned by constraints.txt)"
 
 # Editable install of the working tree: tests and the console scripts
 # (.venv/bin/herald-sim, sim_node, ...) run the code in this checkout. It
-# installs no data_files; herald_sim.resources finds config/ in the source
+# installs no data_files; herald_sim.config.resources finds config/ in the source
 # tree. No build isolation: the venv's pinned setuptools builds it, offline.
 log "installing herald_sim (editable)"
 "$VPY" -m pip install --quiet --disable-pip-version-check \

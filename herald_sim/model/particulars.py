@@ -10,7 +10,10 @@ choices and a one-line doc (``herald_sim.model.fields``).
 The rudder data that MODEL.md §3.4 derives from the ship (A_R, a_H, gamma_R,
 z_R) and G_g (§3.6) default to None, "derived": ``resolve_derived`` computes
 them from the ship particulars, so that a change of L, d, C_b, KG or the deck
-freeboard moves them; a number given instead overrides the rule.
+freeboard moves them; a number given instead overrides the rule.  A loaded
+config is resolved (plain numbers), so ``dataclasses.replace`` of its ship keeps
+the old derived values: change the ship with ``--set``-style overrides when
+loading, or set the derived fields back to None before ``resolve_derived``.
 """
 
 from dataclasses import dataclass, fields, replace
