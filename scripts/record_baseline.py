@@ -18,8 +18,10 @@ from pathlib import Path
 import subprocess
 import sys
 
+from herald_sim.analysis.series import RunSeries
+from herald_sim.analysis.summary import summarise
 from herald_sim.config import load_scenario
-from herald_sim.model.trajectory import run, summary
+from herald_sim.runtime.offline import run
 
 DT_S = 0.05
 DECIMATE = 20
@@ -54,7 +56,7 @@ def record(name, integrator, overrides):
         rows.append(len(traj.time_s) - 1)
     return {
         'scenario': name, 'integrator': integrator, 'overrides': list(overrides),
-        'dt_s': DT_S, 'summary': summary(traj), 'rows': rows,
+        'dt_s': DT_S, 'summary': summarise(RunSeries.from_trajectory(traj)), 'rows': rows,
         'time_s': traj.time_s[rows].tolist(), 'states': traj.states[rows].tolist(),
         'inputs': traj.inputs[rows].tolist(), 'loads': traj.loads[rows].tolist(),
     }

@@ -44,7 +44,8 @@ def config_files(root):
 def find_installed_package(prefix):
     """Return the site-packages (or dist-packages) directory holding herald_sim."""
     candidates = sorted(
-        p.parent.parent for p in prefix.rglob('{}/resources.py'.format(PACKAGE))
+        p.parent.parent.parent
+        for p in prefix.rglob('{}/config/resources.py'.format(PACKAGE))
         if 'share' not in p.relative_to(prefix).parts)
     assert len(candidates) == 1, 'expected one installed herald_sim, found {}'.format(
         candidates)
@@ -117,7 +118,7 @@ def test_installed_package_finds_installed_config(colcon_install, tmp_path):
         p for p in [str(prefix), env.get('AMENT_PREFIX_PATH', '')] if p)
     env['PYTHONPATH'] = os.pathsep.join(
         p for p in [str(site), env.get('PYTHONPATH', '')] if p)
-    code = ('import herald_sim.resources as r; '
+    code = ('import herald_sim.config.resources as r; '
             'print(r.config_dir()); print(r.__file__)')
     result = subprocess.run(
         [sys.executable, '-c', code], cwd=str(tmp_path), env=env,

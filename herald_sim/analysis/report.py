@@ -8,7 +8,6 @@ and the sources and assumptions behind the run.  Everything comes from the summa
 resolved setup: nothing is reloaded from the packaged scenarios.
 """
 
-import dataclasses
 from pathlib import Path
 from typing import Any, Dict, List, Sequence, Tuple
 
@@ -16,8 +15,8 @@ from herald_sim.analysis.figures import draw_run_figure
 from herald_sim.analysis.paper import PAPER_FINAL, REFERENCE_FINAL
 from herald_sim.analysis.series import RunSeries
 from herald_sim.analysis.tables import cell, figure_of, runs_table, TABLE_FIGURES
-from herald_sim.config import edge_key
-from herald_sim.model.particulars import ModelOptions
+from herald_sim.config import to_file_units
+from herald_sim.model.particulars import ModelConfig, resolve_derived
 
 REPORT_NAME = 'report.md'
 FIGURE_STEM = 'report_figure'
@@ -50,7 +49,8 @@ MODELLING_CHOICES = (
     # (choice of the reference reading, MODEL.md section, key in summary['options'] or
     # a Scenario attribute, reference value)
     ('G_g = −1.11 m in eq. (16): minus the G-deck freeboard, the added-buoyancy couple '
-     '(g_g_m null: derived from ship.deck_freeboard_m)', '§3.6', 'g_g_m', None),
+     '(g_g_m null: derived from ship.deck_freeboard_m)', '§3.6', 'g_g_m',
+     -ModelConfig().ship.deck_freeboard_m),
     ('small heel: the free-surface regime, K_w linear in tan φ below φ_t, so an upright '
      'ship with water on deck stays upright unless disturbed', '§3.6', None, None),
     ('GZ: the smooth C¹ curve (linear to 25°, peak 0.875 m at 34°, zero at 57°)',
@@ -135,14 +135,8 @@ def _shown(value: Any) -> str:
 
 
 def reference_options() -> Dict[str, Any]:
-    """Return the reference options (MODEL.md §8) by file key, in file units."""
-    options = ModelOptions()
-    reference = {}
-    for f in dataclasses.fields(options):
-        key, factor = edge_key(f.name)
-        value = getattr(options, f.name)
-        reference[key] = value / factor if isinstance(value, float) else value
-    return reference
+    """Return the reference options (MODEL.md §8, derived values computed) in file units."""
+    return to_file_units(resolve_derived(ModelConfig()).options)
 
 
 def _options_table(options: Dict[str, Any]) -> List[str]:

@@ -10,7 +10,7 @@ starboard helm); ``paper_sense`` converts to the paper's.
 from dataclasses import dataclass, field
 from typing import Any, Dict, Optional
 
-from herald_sim.config import scenario_to_dict
+from herald_sim.config import scenario_setup
 from herald_sim.runtime.offline import Trajectory
 import numpy as np
 
@@ -41,7 +41,7 @@ class RunSeries:
     capsize_time_s: Optional[float]
     ingress_stop_s: Optional[float]
     setup: Dict[str, Any] = field(default_factory=dict)
-    """The resolved scenario setup in file units (``config.scenario_to_dict``)."""
+    """The resolved scenario setup in file units (``config.scenario_setup``)."""
     error: str = ''
 
     @property
@@ -59,4 +59,4 @@ class RunSeries:
                    traj.column('roll_water'), traj.column('roll_turning'),
                    traj.column('roll_restoring'), traj.column('delta'),
                    ship.weight_n * ship.gm_m, traj.capsized, traj.capsize_time_s,
-                   traj.ingress_stop_s, scenario_to_dict(traj.scenario), traj.error)
+                   traj.ingress_stop_s, scenario_setup(traj.scenario), traj.error)

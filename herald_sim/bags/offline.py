@@ -14,7 +14,7 @@ import shutil
 from typing import Dict
 
 from herald_sim.bags.writer import BagWriter, custom_data, rosbags_qos
-from herald_sim.config import scenario_to_dict
+from herald_sim.config import scenario_setup
 from herald_sim.model.simulation import Sample, Scenario
 from herald_sim.ros.interface import (
     CLOCK_TOPIC, EVENTS_QOS, EVENTS_TOPIC, EVENTS_TYPE, MARKERS_TOPIC, SIM_TOPICS,
@@ -87,7 +87,7 @@ def run_with_bag(scenario: Scenario, path: Path, dt_s: float = 0.05, integrator:
     try:
         with writer:
             trajectory = run(scenario, dt_s, integrator, [BagSink(writer, scenario)])
-            writer.set_custom_data(custom_data(scenario_to_dict(scenario)))
+            writer.set_custom_data(custom_data(scenario_setup(scenario)))
     except BaseException:
         shutil.rmtree(path, ignore_errors=True)
         raise

@@ -47,4 +47,4 @@ def pade_step(f: Rhs, y: Sequence[float], h: float, scale: Sequence[float]) -> L
     f0 = np.asarray(f(y))
     jac = jacobian(f, y, scale)
     increment = np.linalg.solve(np.eye(len(f0)) - 0.5 * h * jac, h * f0)
-    return (np.asarray(y) + increment).tolist()
+    return [float(value) for value in np.asarray(y) + increment]

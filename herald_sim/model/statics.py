@@ -47,7 +47,7 @@ def static_heel_rad(config: ModelConfig, water_kg: float) -> Optional[float]:
                     low = middle
                 else:
                     high = middle
-            return 0.5 * (low + high)
+            return float(0.5 * (low + high))
     return None
 
 

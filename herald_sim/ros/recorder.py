@@ -28,7 +28,7 @@ from typing import Dict, List, Optional, Tuple
 
 from diagnostic_msgs.msg import DiagnosticArray
 from herald_sim.bags.writer import BagWriter, custom_data
-from herald_sim.config import ConfigError, load_scenario, scenario_to_dict
+from herald_sim.config import ConfigError, load_scenario, scenario_setup
 from herald_sim.ros.interface import (
     CLOCK_TOPIC, COMPRESSIONS, EVENTS_TOPIC, PROGRESS_QOS, PROGRESS_TOPIC, published_counts,
     RECORDED_TOPICS, STATUS_TOPIC, TF_TOPIC)
@@ -107,7 +107,7 @@ def subscription_qos(offered: List[QoSProfile]) -> QoSProfile:
 def scenario_custom_data(name_or_path: str, model_file: str, overrides) -> Dict[str, str]:
     """Return the bag's custom_data of a scenario: its name, resolved setup, model version."""
     scenario = load_scenario(name_or_path, Path(model_file) if model_file else None, overrides)
-    return custom_data(scenario_to_dict(scenario))
+    return custom_data(scenario_setup(scenario))
 
 
 class SimTimeLog:
