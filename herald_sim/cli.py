@@ -37,8 +37,9 @@ def _module(name: str, what: str) -> Any:
     try:
         return importlib.import_module(name)
     except ModuleNotFoundError as error:
-        raise MissingDependency(f'{what} needs the Python package {error.name!r}, which is '
-                                'not installed (bash scripts/setup.sh installs it)') from None
+        package = (error.name or name).split('.')[0]
+        raise MissingDependency(f'{what} needs the Python package {package!r}, which is not '
+                                'installed (bash scripts/setup.sh installs it)') from None
 
 
 def progress(text: str) -> None:
@@ -48,20 +49,43 @@ def progress(text: str) -> None:
         print(text, file=stream, flush=True)
 
 
+MIN_STEP_S, MAX_STEP_S = 1e-3, 0.5
+"""The range of --dt: the RK4 rudder servo needs dt <= 0.5 s; 1 ms keeps an hour's run
+within 3.6 million steps."""
+
+
 def time_step_s(text: str) -> float:
-    """Parse --dt: a finite step in (0, 0.5] s (the RK4 rudder servo needs dt <= 0.5 s)."""
+    """Parse --dt: a finite step in [MIN_STEP_S, MAX_STEP_S] s."""
     try:
-        value = float(text)
+        value = float(text[:40])
     except ValueError:
-        raise argparse.ArgumentTypeError(f'{text!r} is not a number') from None
-    if not (math.isfinite(value) and 0.0 < value <= 0.5):
-        raise argparse.ArgumentTypeError(f'{text!r}: expected a step in (0, 0.5] s')
+        raise argparse.ArgumentTypeError(f'{text[:40]!r} is not a number') from None
+    if not (math.isfinite(value) and MIN_STEP_S <= value <= MAX_STEP_S):
+        raise argparse.ArgumentTypeError(
+            f'{text[:40]!r}: expected a step in [{MIN_STEP_S:g}, {MAX_STEP_S:g}] s')
     return value
+
+
+def new_output(path: Path, force: bool, what: str = '--out') -> Path:
+    """
+    Check that a run may be written to ``path``; return it.
+
+    A directory that holds a run (summary.json) is refused unless ``force``; a path that
+    is not a directory is refused always.
+    """
+    if path.exists() and not path.is_dir():
+        raise ConfigError(str(path), what, 'exists and is not a directory')
+    if (path / 'summary.json').exists() and not force:
+        raise ConfigError(str(path), what, 'holds a run already; choose another directory '
+                                           'or pass --force to replace it')
+    return path
 
 
 def _add_model_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--dt', type=time_step_s, default=0.05,
-                        help='integration time step in s, in (0, 0.5]')
+                        help=f'integration time step in s, in [{MIN_STEP_S:g}, {MAX_STEP_S:g}]')
+    parser.add_argument('--force', action='store_true',
+                        help='replace runs already in the output directory')
     parser.add_argument('--integrator', choices=INTEGRATORS, default='rk4',
                         help="fixed-step RK4, or the paper's (1,1) Pade step")
     _add_scenario_arguments(parser)
@@ -150,16 +174,26 @@ def _run_one(args: argparse.Namespace, name: str, out: Path,
 
 
 def _command_run(args: argparse.Namespace) -> int:
-    out = args.out if args.out is not None else Path('out') / Path(args.scenario).stem
+    out = new_output(args.out if args.out is not None else
+                     Path('out') / load_scenario(args.scenario, args.model_file, args.set).name,
+                     args.force)
     result = _run_one(args, args.scenario, out, args.bag)
     print(json.dumps(result, indent=2))
-    return EXIT_FAILURE if result['error'] else EXIT_OK
+    if result['error']:
+        print(f'herald-sim run: error: {result["error"]}', file=sys.stderr)
+        return EXIT_FAILURE
+    return EXIT_OK
 
 
 def _command_runs(args: argparse.Namespace) -> int:
     report = _module('herald_sim.analysis.report', 'a report')
     run_files = _module('herald_sim.analysis.run_files', 'reading a run')
     tables = _module('herald_sim.analysis.tables', 'the runs table')
+    if any(assignment.partition('=')[0].strip() == 'name' for assignment in args.set):
+        raise ConfigError('--set name', 'name', 'the twelve runs keep their own names in '
+                                                "'runs' (their output directories)")
+    for name in PAPER_RUNS:
+        new_output(args.out / name, args.force)
     results = []
     for i, name in enumerate(PAPER_RUNS, 1):
         progress(f'[{i}/{len(PAPER_RUNS)}] {name} ...')
@@ -210,9 +244,14 @@ def main(argv: Optional[List[str]] = None) -> int:
     except MissingDependency as error:
         print(f'herald-sim {args.command}: error: {error}', file=sys.stderr)
         return EXIT_FAILURE
-    except (ConfigError, FileNotFoundError) as error:
+    except ConfigError as error:
         print(f'herald-sim {args.command}: error: {error}', file=sys.stderr)
         return EXIT_USAGE
+    except OSError as error:  # cannot write: read-only, full, not a directory ...
+        where = f' {error.filename}' if error.filename else ''
+        print(f'herald-sim {args.command}: error:{where}: {error.strerror or error}',
+              file=sys.stderr)
+        return EXIT_FAILURE
 
 
 if __name__ == '__main__':

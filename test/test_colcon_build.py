@@ -134,8 +134,6 @@ def test_installed_package_finds_installed_config(colcon_install, tmp_path):
 @pytest.mark.slow
 def test_installed_cli_runs(colcon_install, tmp_path):
     """lib/herald_sim/herald-sim starts (what 'ros2 run herald_sim herald-sim' executes)."""
-    if not (REPO_ROOT / PACKAGE / 'cli.py').is_file():
-        pytest.skip('herald_sim/cli.py not written yet')
     prefix = colcon_install / 'install' / PACKAGE
     env = dict(os.environ)
     env['AMENT_PREFIX_PATH'] = os.pathsep.join(

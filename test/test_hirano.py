@@ -20,6 +20,8 @@ from herald_sim.runtime.offline import run
 import numpy as np
 import pytest
 
+pytestmark = pytest.mark.slow
+
 SPEEDS_KN = (12.0, 16.0, 20.0)
 T_END_S = 300.0
 AVERAGE_S = 20.0

@@ -190,8 +190,6 @@ def test_scenario_without_config_dir(isolated):
 
 def test_real_checkout_config():
     """In this checkout (editable install, venv prefix has no herald_sim) config/ is found."""
-    if not (REPO_ROOT / 'config').is_dir():
-        pytest.skip('no config/ in this checkout yet')
     env = dict(os.environ)
     env.pop(resources.ENV_VAR, None)
     code = 'from herald_sim.config import config_dir; print(config_dir())'

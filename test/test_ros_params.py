@@ -6,10 +6,13 @@ import sys
 from diagnostic_msgs.msg import DiagnosticArray
 from herald_sim.bags.replay import replay, ros_environment
 from herald_sim.ros.messages import status_values
+import pytest
 from rcl_interfaces.srv import SetParameters, SetParametersAtomically
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_srvs.srv import SetBool, Trigger
+
+pytestmark = pytest.mark.slow
 
 STARTUP_TIMEOUT_S = 60.0
 

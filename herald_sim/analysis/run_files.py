@@ -95,7 +95,8 @@ def write_run(traj: Trajectory, out: Path, figure: bool = False) -> Dict[str, An
     if figure:
         from herald_sim.analysis.figures import draw_run_figure
         draw_run_figure(series, out / FIGURE_STEM)
-    write_atomically(out / SUMMARY_NAME, (json.dumps(result, indent=2) + '\n').encode())
+    text = json.dumps(result, indent=2, allow_nan=False)  # NaN is not JSON: never written
+    write_atomically(out / SUMMARY_NAME, (text + '\n').encode())
     return result
 
 

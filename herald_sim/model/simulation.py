@@ -25,8 +25,9 @@ JACOBIAN_SCALE = (1.0, 0.1, 1e-3, 1e-3, 1e-3, 1e-2, 1.0, 1.0, 1e3, 1e-3)
 TIME_TOLERANCE_S = 1e-6
 """Two times closer than this are the same instant: timeline entries, ingress phase starts
 and ends, the end time.  Far below any step, far above the rounding of step sums."""
-MAX_STEPS = 10_000_000
-"""Integration steps one run may take (t_end / dt): a bound that keeps every run finite."""
+MAX_STEPS = 4_000_000
+"""Integration steps one run may take (t_end / dt): a bound that keeps every run finite
+(an hour at the smallest step of the command line, 1 ms, is 3.6 million)."""
 
 
 MAX_TIME_S = 3600.0
