@@ -87,16 +87,16 @@ def write_run(traj: Trajectory, out: Path, figure: bool = False) -> Dict[str, An
     series = RunSeries.from_trajectory(traj)
     result = summarise(series)
     columns = trajectory_columns(traj)
-    text = io.StringIO(newline='')
-    writer = csv.writer(text)
+    table = io.StringIO(newline='')
+    writer = csv.writer(table)
     writer.writerow(columns)
     writer.writerows(zip(*(np.asarray(c).tolist() for c in columns.values())))
-    write_atomically(out / TRAJECTORY_NAME, text.getvalue().encode())
+    write_atomically(out / TRAJECTORY_NAME, table.getvalue().encode())
     if figure:
         from herald_sim.analysis.figures import draw_run_figure
         draw_run_figure(series, out / FIGURE_STEM)
-    text = json.dumps(result, indent=2, allow_nan=False)  # NaN is not JSON: never written
-    write_atomically(out / SUMMARY_NAME, (text + '\n').encode())
+    summary = json.dumps(result, indent=2, allow_nan=False)  # NaN is not JSON: never written
+    write_atomically(out / SUMMARY_NAME, (summary + '\n').encode())
     return result
 
 
