@@ -1,9 +1,10 @@
 """
 Bags: the offline path writes the live path's bag; every message decodes; 3-D is sound.
 
-One live replay of ``accident1987`` (real node subprocesses in a private domain, with
-the timeline's throttle and helm commands) and one offline bag of the same scenario
-at the same step, computed once with its trajectory.  The finer properties of the
+One live replay of a short test scenario with two gates (test/data/gates.yaml: real
+node subprocesses in a private domain, the timeline's throttle and helm commands sent
+at the player's gates, a capsize) and one offline bag of the same scenario at the same
+step, computed once with its trajectory.  The finer properties of the
 tick schedule are unit tests of the run loop (test_runtime.py).
 """
 
@@ -24,7 +25,7 @@ import pytest
 from rosbags.highlevel import AnyReader
 import yaml
 
-SCENARIO = 'accident1987'
+SCENARIO = str(Path(__file__).resolve().parent / 'data' / 'gates.yaml')
 WATER_DENSITY_KG_M3 = 1025.0
 pytestmark = pytest.mark.slow
 
@@ -73,7 +74,7 @@ def test_offline_bag_has_the_live_topics_types_and_counts(decoded):
     assert {t: (kind, len(msgs)) for t, (kind, msgs) in live.items()} == \
         {t: (kind, len(msgs)) for t, (kind, msgs) in offline.items()}
     assert {'/tf', '/markers', '/analysis', '/odom', '/scenario/events'} <= set(live)
-    assert len(live['/scenario/events'][1]) == 7  # start, four entries, capsize, end
+    assert len(live['/scenario/events'][1]) == 6  # start, three entries, capsize, end
 
 
 def test_offline_bag_decodes_to_the_live_values(decoded):
@@ -170,9 +171,10 @@ def test_bag_metadata_carries_the_resolved_setup(bags):
     for bag in bags:
         info = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
         custom = info['custom_data']
-        assert custom['herald_sim.scenario'] == SCENARIO
+        assert custom['herald_sim.scenario'] == 'gates'
         setup = json.loads(custom['herald_sim.scenario_setup'])
         assert setup['model']['options']['water_formula'] == 'eq16'
         assert setup['model']['ship']['mass_t'] == 8600.0  # MODEL.md §5.1
-        assert setup['initial']['speed_kn'] == 2.0
+        assert setup['initial']['speed_kn'] == 18.0
+        assert [entry['time_s'] for entry in setup['timeline']] == [0.0, 5.0, 15.0]
         assert custom['herald_sim.model_version']
