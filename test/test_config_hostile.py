@@ -166,7 +166,10 @@ def test_large_files_are_refused_unread(tmp_path):
     for path in (big, write(tmp_path, 'over.yaml', '#' * (MAX_FILE_BYTES + 1))):
         assert clean_error(load_model_config, path).key == '(file)'
         assert clean_error(load_scenario, str(path)).key == '(file)'
-    at_limit = write(tmp_path, 'limit.yaml', '#' * (MAX_FILE_BYTES - 1) + '\n')
+    model_text = (REPO / 'config' / 'herald.yaml').read_text()
+    padding = '#' * (MAX_FILE_BYTES - len(model_text.encode()) - 1) + '\n'
+    at_limit = write(tmp_path, 'limit.yaml', model_text + padding)
+    assert at_limit.stat().st_size == MAX_FILE_BYTES
     assert load_model_config(at_limit) == load_model_config()
 
 

@@ -283,6 +283,9 @@ def _model_data(model_file: Optional[Union[str, Path]]) -> ModelConfig:
     source = excerpt_path(model_file)
     data = parse_yaml(read_text(model_file), source)
     origin = Origin(source, data)
+    if not isinstance(data, dict) or not data:  # an empty file is a mistake, not the defaults
+        raise origin.error((), 'expected a mapping with the sections ship, hull, rudder, '
+                               f'options; got {kind_of(data)}')
     config = build(ModelConfig, data, origin)
     checked_model(config, origin)
     return config

@@ -74,6 +74,8 @@ def _parse(index: int, text: Any) -> Assignment:
     if path[0] in MODEL_SECTIONS:
         path.insert(0, 'model')
     full = tuple(path)
+    if not value.strip():  # KEY= is a slip, not a way to write null
+        raise ConfigError(source, dotted(full), 'expected a value after =; null for none')
     return Assignment(full, parse_yaml(value, source, full), source)
 
 

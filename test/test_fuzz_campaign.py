@@ -1,0 +1,35 @@
+"""
+A bounded run of the fuzz campaign (scripts/fuzz.py): hostile inputs through the real CLI.
+
+Every case runs ``herald-sim run`` in its own process; the campaign counts how each one
+ended.  The test asserts its own numbers: every case ran, none ended in a traceback, a
+hang, a wrong acceptance, a limit exceeded or lost data.  The long campaign (2,400 cases)
+runs on demand: ``python scripts/fuzz.py``.
+"""
+
+import json
+from pathlib import Path
+import subprocess
+import sys
+
+import pytest
+
+REPO = Path(__file__).resolve().parent.parent
+CASES = 80
+BAD = ('traceback', 'hang', 'accepted-but-wrong', 'over limits', 'data lost')
+pytestmark = pytest.mark.slow
+
+
+def test_bounded_campaign_has_nothing_in_the_bad_columns(tmp_path):
+    report = tmp_path / 'fuzz.json'
+    result = subprocess.run(
+        [sys.executable, str(REPO / 'scripts' / 'fuzz.py'), '--cases', str(CASES),
+         '--seed', '2026', '--workers', '2', '--json', str(report)],
+        cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    summary = json.loads(report.read_text())
+    assert summary['counts']['tried'] == CASES
+    assert {kind: summary['counts'][kind] for kind in BAD} == dict.fromkeys(BAD, 0), \
+        summary['bad']
+    assert summary['counts']['clean error'] + summary['counts']['accepted'] == CASES
+    assert len(summary['by_family']) >= 8  # every family was tried
+    assert result.returncode == 0
