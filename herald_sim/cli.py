@@ -10,12 +10,13 @@ import argparse
 import importlib
 import json
 import math
+import os
 from pathlib import Path
 import sys
 from typing import Any, Dict, List, Optional
 
 from herald_sim import __version__
-from herald_sim.config import ConfigError, load_scenario
+from herald_sim.config import ConfigError, describe, format_keys, load_scenario
 from herald_sim.model.integrators import INTEGRATORS
 from herald_sim.ros.interface import COMPRESSIONS
 
@@ -94,7 +95,8 @@ def _add_model_arguments(parser: argparse.ArgumentParser) -> None:
 def _add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--set', action='append', default=[], metavar='KEY=VALUE',
                         help='change a scenario or model key (VALUE is YAML), e.g. '
-                             'options.water_formula=box or initial.speed_kn=16; repeatable')
+                             'options.water_formula=box, initial.speed_kn=16 or '
+                             "timeline.3.time_s=110; repeatable; 'herald-sim keys' lists them")
     parser.add_argument('--model-file', type=Path, default=None,
                         help='model file (default: the packaged config/herald.yaml)')
 
@@ -133,6 +135,14 @@ def build_parser() -> argparse.ArgumentParser:
                                         "directory (from 'run --bag', 'replay' or the "
                                         'recorder).')
     report.add_argument('run_dir', type=Path, help='a run directory or a bag directory')
+    keys = sub.add_parser('keys', formatter_class=formatter,
+                          help='list every scenario and model key: unit, range, default',
+                          description='List every key a scenario file, a model file or '
+                                      '--set takes, in file units, with its range, its '
+                                      'default and what it means (model keys under model.; '
+                                      'with --set, ship.X stands for model.ship.X).')
+    keys.add_argument('prefix', nargs='?', default='',
+                      help="only the keys that start with this, e.g. 'model.options'")
     replay = sub.add_parser('replay', formatter_class=formatter,
                             help='replay a scenario through the ROS 2 nodes into a bag',
                             description='Replay a scenario through the ROS 2 nodes '
@@ -225,6 +235,14 @@ def _command_report(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _command_keys(args: argparse.Namespace) -> int:
+    rows = [row for row in describe() if row.key.startswith(args.prefix)]
+    if not rows:
+        raise ConfigError('keys', args.prefix[:40], 'no key starts with this')
+    print(format_keys(rows))
+    return EXIT_OK
+
+
 def _command_replay(args: argparse.Namespace) -> int:
     replay = _module('herald_sim.bags.replay', 'herald-sim replay')
     return replay.replay(args.scenario, args.bag, args.realtime, args.set, args.rate_hz,
@@ -233,7 +251,7 @@ def _command_replay(args: argparse.Namespace) -> int:
 
 
 COMMANDS = {'run': _command_run, 'runs': _command_runs, 'report': _command_report,
-            'replay': _command_replay}
+            'keys': _command_keys, 'replay': _command_replay}
 
 
 def main(argv: Optional[List[str]] = None) -> int:
@@ -247,6 +265,9 @@ def main(argv: Optional[List[str]] = None) -> int:
     except ConfigError as error:
         print(f'herald-sim {args.command}: error: {error}', file=sys.stderr)
         return EXIT_USAGE
+    except BrokenPipeError:  # the reader went away (herald-sim keys | head): stop quietly
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_FAILURE
     except OSError as error:  # cannot write: read-only, full, not a directory ...
         where = f' {error.filename}' if error.filename else ''
         print(f'herald-sim {args.command}: error:{where}: {error.strerror or error}',

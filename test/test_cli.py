@@ -163,3 +163,17 @@ def test_env_sh_puts_the_commands_on_path():
     assert result.returncode == 0, result.stderr
     assert [Path(p).name for p in result.stdout.split()] == ['herald-sim', 'sim_node',
                                                              'recorder']
+
+
+def test_keys_lists_every_configuration_key_with_its_range(capsys):
+    from herald_sim.config import describe
+
+    assert cli.main(['keys']) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert len(lines) == len(describe()) > 80
+    speed = next(line for line in lines if line.startswith('initial.speed_kn '))
+    assert '[kn]' in speed  # file units: MODEL.md's knots, not m/s
+    assert cli.main(['keys', 'model.options']) == 0
+    options = capsys.readouterr().out.splitlines()
+    assert options and all(line.startswith('model.options.') for line in options)
+    assert cli.main(['keys', 'no.such.prefix']) == 2
