@@ -23,6 +23,9 @@ from herald_sim.runtime.timeline import (
 import pytest
 
 RATE_HZ = 50.0
+ACCIDENT_ORIGIN_NS = 542053440 * NANOSECONDS
+"""1987-03-06T18:24:00Z (the inquiry's clock, GMT), computed independently: 6209 days
+from 1970-01-01 to 1987-01-01, 64 more to 6 March, and 18 h 24 min."""
 
 
 class Log(Sink):
@@ -70,14 +73,16 @@ def live_log(scenario, rate_hz: float = RATE_HZ) -> Log:
     """
     Return what a node and a player give a recorder, following their protocol.
 
-    The player announces the start, sends the entries at t = 0 while the simulator is
-    paused, sets pause_at_s to the next entry and resumes; at each gate the node pauses
-    and reports its status, and the player sends the entries due at the model time that
-    status gives.  Commands go through the ROS sign conversions the two nodes apply.
+    The node's run starts paused (the player took it over): it reports its status at
+    t = 0.  The player announces the start, sends the entries at t = 0, sets pause_at_s
+    to the next entry and resumes; at each gate the node pauses and reports its status,
+    and the player sends the entries due at the time of that status's stamp (minus the
+    origin).  Commands go through the ROS sign conversions the two nodes apply.
     """
     log = Log()
     sim = Simulator(scenario, 1.0 / rate_hz)
     loop = RunLoop(sim, rate_hz, 1, [log])
+    loop.report_status(paused=True)
     timeline = Timeline(scenario.timeline)
 
     def send(command: Command) -> None:
@@ -95,8 +100,8 @@ def live_log(scenario, rate_hz: float = RATE_HZ) -> Log:
     while (outcome := loop.run_tick()) != ENDED:
         if outcome == GATE:
             loop.report_status(paused=True)
-            model_time_s = log.kind('status')[-1][2]
-            for command in timeline.due(to_ns(model_time_s)):
+            gate_stamp_ns = log.kind('status')[-1][1]
+            for command in timeline.due(gate_stamp_ns - scenario.origin_ns):
                 send(command)
             loop.gate_ns = timeline.next_ns()
     return log
@@ -120,23 +125,35 @@ def test_every_tick_has_its_clock_then_its_state(accident):
     log = offline_log(accident)
     clocks = [e[1] for e in log.kind('clock')]
     states = [e[1] for e in log.kind('state')]
-    assert clocks == states == [round(k * NANOSECONDS / RATE_HZ) for k in range(len(states))]
+    origin = ACCIDENT_ORIGIN_NS
+    assert clocks == states == [origin + round(k * NANOSECONDS / RATE_HZ)
+                                for k in range(len(states))]
     for (_, stamp_ns, time_s, *_) in log.kind('state')[:-1]:
-        assert time_s == pytest.approx(stamp_ns / NANOSECONDS, abs=1e-9)
+        assert time_s == pytest.approx((stamp_ns - origin) / NANOSECONDS, abs=1e-9)
+
+
+def test_stamps_start_at_the_time_origin_and_only_stamps_move():
+    """accident1987 is stamped on the inquiry's clock; its run is the run at origin 0."""
+    accident = load_scenario('accident1987')
+    at_epoch = dataclasses.replace(accident, time_origin='')
+    dated, undated = offline_log(accident), offline_log(at_epoch)
+    assert dated.kind('clock')[0][1] == ACCIDENT_ORIGIN_NS and undated.kind('clock')[0][1] == 0
+    assert [e[1] for e in dated.entries] == [ACCIDENT_ORIGIN_NS + e[1] for e in undated.entries]
+    assert [e[2:] for e in dated.entries] == [e[2:] for e in undated.entries]
 
 
 def test_markers_every_fifth_tick_at_50_hz(accident):
     log = offline_log(accident)
-    markers = [e[1] for e in log.kind('markers')]
+    markers = [e[1] - ACCIDENT_ORIGIN_NS for e in log.kind('markers')]
     assert markers == [round(k * NANOSECONDS / RATE_HZ) for k in range(0, len(log.samples), 5)]
 
 
 def test_status_each_sim_second_and_on_every_change(accident):
     log = offline_log(accident)
-    statuses = log.kind('status')
+    statuses = [(s[0], s[1] - ACCIDENT_ORIGIN_NS, *s[2:]) for s in log.kind('status')]
     gates_ns = sorted(to_ns(c.time_s) for c in accident.timeline if c.time_s > 0)
     paused = [s[1] for s in statuses if s[4]]
-    assert paused == gates_ns  # one paused status at each gate
+    assert paused == [0, *gates_ns]  # paused at the start, then one at each gate
     running = [s for s in statuses if not s[4]]
     # Between changes, one per sim second; the last one reports the capsize.
     assert running[0][1] == 0
@@ -144,7 +161,8 @@ def test_status_each_sim_second_and_on_every_change(accident):
         assert current[1] - previous[1] <= NANOSECONDS
         assert current[1] - previous[1] == NANOSECONDS or current[1] in gates_ns \
             or current[3] == CAPSIZED
-    assert running[-1][3] == CAPSIZED and running[-1][1] == log.kind('state')[-1][1]
+    assert running[-1][3] == CAPSIZED
+    assert running[-1][1] == log.kind('state')[-1][1] - ACCIDENT_ORIGIN_NS
 
 
 def test_gate_stops_after_the_clock_and_commands_show_in_the_state(accident):
@@ -152,7 +170,7 @@ def test_gate_stops_after_the_clock_and_commands_show_in_the_state(accident):
     throttle = next(c for c in accident.timeline if c.throttle is not None and c.time_s > 0)
     log = offline_log(accident)
     for command, field in ((helm, 'rudder_cmd_rad'), (throttle, 'throttle')):
-        gate_ns = to_ns(command.time_s)
+        gate_ns = ACCIDENT_ORIGIN_NS + to_ns(command.time_s)
         at_gate = [i for i, e in enumerate(log.entries) if e[1] == gate_ns]
         kinds = [log.entries[i][0] for i in at_gate]
         assert kinds[:3] == ['clock', 'status', 'event']  # paused, then the command

@@ -1,5 +1,6 @@
 # The capsize of the Herald of Free Enterprise, Zeebrugge, 6 March 1987, as published.
-# Sim time 0 = 18:24:00 (local time), the ship passing the outer mole.
+# Sim time 0 = 18:24:00 GMT by the inquiry's clock (19:24 CET, Belgian local time),
+# the ship passing the outer mole: time_origin stamps /clock and the bag from there.
 # Rudder angles: positive = starboard helm (model convention, MODEL.md §1.1).
 # [T] stated in a source, [A] assumed here where the sources are silent.
 name: accident1987
@@ -8,7 +9,7 @@ description: >-
   18 kn in about 120 s with the bow doors open, water on G deck, hard port helm as the
   heel and the starboard swing begin, capsize to port while turning to starboard.
 sources:
-  - "Departure from the berth 18:05, outer mole passed 18:24: Sheen inquiry (Report of Court No. 8074, 1987), as quoted in the project brief [T]"
+  - "Departure from the berth 18:05, outer mole passed 18:24 (GMT): Sheen inquiry (Report of Court No. 8074, 1987), as quoted in the project brief [T]"
   - "About 120 s to accelerate to 18 kn after the outer breakwater, about 570 m run: Hua 1996, Discussion 1 [T]"
   - "Water before heeling 150-250 t, ingress 3-8 t/s, 16-20 kn: Hua 1996, Conclusion [T]"
   - "Maximal ingress rate not more than about 10 t/s; 60-100 t on G deck when water was seen on the stairway: Hua 1996, Discussion 1 [T]"
@@ -21,6 +22,7 @@ notes:
   - "[A] Ingress 2.5 t/s from t = 40 s (bow wave over the open bow door sill from about 10.5 kn), 8 t/s from t = 100 s at 18 kn until the speed falls to 90 %: 150 t on G deck at 18 kn, inside Hua's 150-250 t and 3-8 t/s."
   - "[A] Hard port helm at t = 126 s, when this model shows the heel near 20 deg and the bow swinging to starboard; given 10-20 s earlier, the port helm saves her in this model (as Hua's 35 deg port-helm run found for less water), so the timing is the least certain item."
   - "The model stops at 50 deg heel: the drift of the wreck to about 800 m off the route, heading nearly 180 deg off course, happened after capsize (Hua Discussion 10) and is not simulated."
+time_origin: '1987-03-06T18:24:00Z'
 t_end_s: 300.0
 stop_heel_deg: 50.0
 track_current: true

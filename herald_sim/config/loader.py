@@ -251,6 +251,11 @@ def _checked_scenario(scenario: Scenario, origin: Origin) -> Scenario:
             path = origin.blame(('timeline', i, 'time_s'), ('t_end_s',))
             raise origin.error(path, f'entry {i} at {command.time_s:g} s is after the end '
                                      f't_end_s = {end:g} s')
+    try:
+        scenario.origin_ns
+    except ValueError:
+        raise origin.error(('time_origin',), f'{excerpt(scenario.time_origin)} is not a '
+                                             'calendar date and time') from None
     return replace(scenario, timeline=tuple(sorted(scenario.timeline, key=lambda c: c.time_s)))
 
 

@@ -8,7 +8,9 @@ one instant with everything derived from it (derivatives, loads, flags): what ev
 driver (offline runs, the ROS node, bags) records or publishes.
 """
 
+import calendar
 from dataclasses import dataclass
+from datetime import datetime
 import math
 from typing import List, Optional, Sequence, Tuple
 
@@ -36,6 +38,9 @@ MAX_INGRESS_PHASES = 100
 MAX_TIMELINE_ENTRIES = 1000
 SCENARIO_NAME_PATTERN = r'[A-Za-z0-9_-]{1,64}'
 """Scenario names are simple identifiers: output directories are built from them."""
+TIME_ORIGIN_PATTERN = (r'(19[7-9][0-9]|20[0-3][0-9])-[0-9]{2}-[0-9]{2}'
+                       r'T[0-9]{2}:[0-9]{2}:[0-9]{2}(\.[0-9]{1,9})?Z')
+"""A UTC instant in ISO 8601 (1970 to 2037: ROS stamps hold int32 seconds), or ''."""
 
 
 @dataclass(frozen=True)
@@ -129,6 +134,10 @@ class Scenario:
     timeline: Tuple[Command, ...] = entries('Rudder and throttle commands in time order',
                                             Command, MAX_TIMELINE_ENTRIES)
     description: str = text('One-paragraph description', 2000, '')
+    time_origin: str = text('Sim-time origin: the UTC instant of t = 0, ISO 8601 '
+                            "(1987-03-06T18:24:00Z); '' is the Unix epoch. Stamps only: "
+                            'times in files and results stay in s from the start',
+                            30, '', pattern=TIME_ORIGIN_PATTERN)
     notes: Tuple[str, ...] = texts('Sources, then notes (file keys sources and notes)',
                                    100, 2000, keys=('sources', 'notes'))
 
@@ -137,6 +146,20 @@ class Scenario:
         if self.throttle is not None:
             return self.throttle
         return (self.initial.speed_m_s / self.config.ship.service_speed_m_s) ** 2
+
+    @property
+    def origin_ns(self) -> int:
+        """
+        Return ``time_origin`` in ns since the Unix epoch (0 if unset), exactly.
+
+        :raises ValueError: if it is not a calendar date and time.
+        """
+        if not self.time_origin:
+            return 0
+        whole, _, fraction = self.time_origin[:-1].partition('.')
+        instant = datetime.strptime(whole, '%Y-%m-%dT%H:%M:%S')
+        return (calendar.timegm(instant.timetuple()) * 1_000_000_000
+                + int(fraction.ljust(9, '0') or 0))
 
     def current(self) -> Current:
         """Return the track-only current: V0 sin(beta0) to starboard of psi0."""

@@ -94,14 +94,15 @@ class RunLoop:
     """One run of a simulator, tick by tick (see the module docstring)."""
 
     def __init__(self, sim: Simulator, rate_hz: float, substeps: int = 1,
-                 sinks: Iterable[Sink] = (), origin_ns: int = 0,
+                 sinks: Iterable[Sink] = (), origin_ns: Optional[int] = None,
                  marker_rate_hz: float = MARKER_RATE_HZ) -> None:
         self.sim = sim
         self.rate_hz = rate_hz
         self.substeps = substeps
         self.sinks: List[Sink] = list(sinks)
-        self.origin_ns = origin_ns
-        """Sim time of the start of the run: stamps are origin_ns + time from the start."""
+        self.origin_ns = sim.scenario.origin_ns if origin_ns is None else origin_ns
+        """Sim time of the start of the run, ns since the Unix epoch (the scenario's
+        ``time_origin`` unless given): stamps are origin_ns + time from the start."""
         self.marker_every = max(1, round(rate_hz / marker_rate_hz))
         self.status_schedule = StatusSchedule()
         self.gate_ns: Optional[int] = None
@@ -117,6 +118,11 @@ class RunLoop:
     def time_ns(self) -> int:
         """Return the current tick's time from the start of the run, in ns."""
         return round(self.tick * NANOSECONDS / self.rate_hz)
+
+    @property
+    def next_tick(self) -> int:
+        """Return the index of the tick the next ``run_tick`` publishes (or completes)."""
+        return self.tick + 1 if self._next == 'advance' else self.tick
 
     @property
     def stamp_ns(self) -> int:

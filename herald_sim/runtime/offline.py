@@ -76,10 +76,13 @@ def play(loop: RunLoop, scenario: Scenario) -> None:
     """
     Play a scenario's timeline on a run loop to its end, as the scenario player does.
 
-    Announces the start, applies the entries at t = 0 before the first tick and every
-    later one at its gate (a status reports the pause there), then the outcome and 'end'.
+    The run starts paused, as sim_node does when the player takes it over: a status
+    reports the pause at t = 0.  Then the start is announced, the entries at t = 0 are
+    applied before the first tick and every later one at its gate (a status reports the
+    pause there), and the outcome and 'end' are announced.
     """
     timeline = Timeline(scenario.timeline)
+    loop.report_status(paused=True)
     loop.announce(start_event(scenario.name))
     for command in timeline.due(0):
         loop.sim.apply(command)
