@@ -18,6 +18,8 @@ from herald_sim.bags.offline import run_with_bag
 from herald_sim.bags.replay import replay
 from herald_sim.config import config_dir, load_scenario
 from herald_sim.display.scene import mesh_volume_m3
+from herald_sim.ros.interface import ROSOUT_TOPIC as ROSOUT, STATUS_TOPIC as STATUS
+from herald_sim.ros.interface import WALL_CLOCK_KEYS
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 import numpy as np
@@ -27,6 +29,9 @@ import yaml
 
 SCENARIO = str(Path(__file__).resolve().parent / 'data' / 'gates.yaml')
 WATER_DENSITY_KG_M3 = 1025.0
+ORIGIN = ['time_origin="1987-03-06T18:24:00Z"']
+ORIGIN_NS = 542053440 * 10**9
+"""The accident's clock (GMT), independently: (6209 + 64) days and 18 h 24 min after 1970."""
 pytestmark = pytest.mark.slow
 
 
@@ -42,11 +47,11 @@ def read(bag: Path) -> dict:
 
 @pytest.fixture(scope='module')
 def bags(tmp_path_factory):
-    """Return (live bag, offline bag) of the scenario."""
+    """Return (live bag, offline bag) of the scenario, on the accident's clock."""
     root = tmp_path_factory.mktemp('bags')
     live, offline = root / 'live', root / 'offline'
-    assert replay(SCENARIO, live, domain_id=random.randrange(40, 100)) == 0
-    run_with_bag(load_scenario(SCENARIO), offline, dt_s=1 / 50)
+    assert replay(SCENARIO, live, overrides=ORIGIN, domain_id=random.randrange(40, 100)) == 0
+    run_with_bag(load_scenario(SCENARIO, overrides=ORIGIN), offline, dt_s=1 / 50)
     return live, offline
 
 
@@ -68,27 +73,50 @@ def values(message) -> list:
             for v in values(getattr(message, name))]
 
 
+def by_node(messages: list) -> dict:
+    """Return /diagnostics messages split by the name of their status: {node: [...]}."""
+    split: dict = {}
+    for log_ns, msg in messages:
+        split.setdefault(msg.status[0].name, []).append((log_ns, msg))
+    return split
+
+
+def comparable(topics: dict) -> dict:
+    """
+    Return {topic: [(log time, message)]}: /diagnostics split by node, /rosout left out.
+
+    /rosout of a live bag holds every log line of the nodes, the offline bag only the
+    player's events (test_the_player_events_are_on_rosout compares those).
+    """
+    split = {t: msgs for t, (_, msgs) in topics.items() if t not in (STATUS, ROSOUT)}
+    for node, msgs in by_node(topics[STATUS][1]).items():
+        split[f'{STATUS} of {node}'] = msgs
+    return split
+
+
 def test_offline_bag_has_the_live_topics_types_and_counts(decoded):
     """Same topics, types and message counts from both paths."""
     live, offline = decoded
-    assert {t: (kind, len(msgs)) for t, (kind, msgs) in live.items()} == \
-        {t: (kind, len(msgs)) for t, (kind, msgs) in offline.items()}
+    assert {t: kind for t, (kind, _) in live.items() if t != ROSOUT} == \
+        {t: kind for t, (kind, _) in offline.items() if t != ROSOUT}
+    assert {t: len(msgs) for t, msgs in comparable(live).items()} == \
+        {t: len(msgs) for t, msgs in comparable(offline).items()}
     assert {'/tf', '/markers', '/analysis', '/odom', '/scenario/events'} <= set(live)
     assert len(live['/scenario/events'][1]) == 6  # start, three entries, capsize, end
+    assert set(by_node(live[STATUS][1])) == {'/sim_node', '/scenario_player'}
 
 
 def test_offline_bag_decodes_to_the_live_values(decoded):
-    """Every message has the same stamps and values; the status differs only in the RTF."""
+    """Every message has the same stamps and values; statuses differ in wall-clock values."""
     live, offline = decoded
-    for topic, (_, live_messages) in live.items():
-        offline_messages = offline[topic][1]
+    live_topics, offline_topics = comparable(live), comparable(offline)
+    for topic, live_messages in live_topics.items():
+        offline_messages = offline_topics[topic]
         for (live_ns, live_msg), (off_ns, off_msg) in zip(live_messages, offline_messages):
-            if topic == '/status':
-                live_msg.status[0].values = [kv for kv in live_msg.status[0].values
-                                             if kv.key != 'real-time factor']
-                off_msg.status[0].values = [kv for kv in off_msg.status[0].values
-                                            if kv.key != 'real-time factor']
-                live_msg.status[0].message = off_msg.status[0].message
+            if topic.startswith(STATUS):
+                for msg in (live_msg, off_msg):
+                    msg.status[0].values = [kv for kv in msg.status[0].values
+                                            if kv.key not in WALL_CLOCK_KEYS]
             a, b = values(live_msg), values(off_msg)
             assert live_ns == off_ns, topic
             assert len(a) == len(b), topic
@@ -97,6 +125,38 @@ def test_offline_bag_decodes_to_the_live_values(decoded):
                     assert x == pytest.approx(y, rel=1e-9, abs=1e-9), topic
                 else:
                     assert x == y, topic
+
+
+def test_both_bags_run_on_the_accident_clock_from_its_origin(decoded):
+    """/clock starts at the origin, stamps are unique, log times equal header stamps."""
+    for topics in decoded:
+        clocks = [msg.clock.sec * 10**9 + msg.clock.nanosec for _, msg in topics['/clock'][1]]
+        assert clocks[0] == ORIGIN_NS
+        assert len(set(clocks)) == len(clocks) and sorted(clocks) == clocks
+        assert clocks == [log_ns for log_ns, _ in topics['/clock'][1]]
+        for log_ns, msg in topics['/odom'][1]:
+            assert log_ns == msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+        for log_ns, msg in topics[STATUS][1]:
+            assert log_ns == msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+        # One run of the simulator in the bag: the run value of every status is the same.
+        runs = {kv.value for _, msg in topics[STATUS][1] for kv in msg.status[0].values
+                if kv.key == 'run'}
+        assert runs == {'1'}
+
+
+def test_the_player_events_are_on_rosout(decoded):
+    """The offline bag's /rosout holds the player's events as its logger writes them."""
+    live, offline = decoded
+    events = [(log_ns, msg.data) for log_ns, msg in offline['/scenario/events'][1]]
+    entries = [(log_ns, msg) for log_ns, msg in offline[ROSOUT][1]]
+    assert [(log_ns, 'event: ' + text) for log_ns, text in events] == \
+        [(log_ns, msg.msg) for log_ns, msg in entries]
+    assert {(msg.name, msg.level) for _, msg in entries} == {('scenario_player', 20)}
+    assert all(log_ns == msg.stamp.sec * 10**9 + msg.stamp.nanosec for log_ns, msg in entries)
+    if ROSOUT in live:  # the recorder records /rosout: the player's events agree
+        recorded = [msg.msg for _, msg in live[ROSOUT][1]
+                    if msg.name == 'scenario_player' and msg.msg.startswith('event: ')]
+        assert recorded == [msg.msg for _, msg in entries]
 
 
 def test_every_message_decodes_with_rosbags_and_mcap_ros2(bags, decoded):

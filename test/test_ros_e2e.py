@@ -9,6 +9,7 @@ from herald_sim.analysis.series import RunSeries
 from herald_sim.bags.reader import read_bag as read_run_from_bag
 from herald_sim.bags.replay import replay
 from herald_sim.config import load_scenario
+from herald_sim.ros.messages import status_values
 from herald_sim.ros.interface import CLOCK_TOPIC, FLOAT_TOPICS, SIM_TOPICS
 from herald_sim.runtime.offline import run
 from mcap.reader import make_reader
@@ -21,12 +22,13 @@ from rosbags.typesys import get_typestore, Stores
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64, Float64MultiArray
+from std_srvs.srv import SetBool
 
 pytestmark = pytest.mark.slow
 
 EXPECTED_TYPES = {
     '/clock': 'rosgraph_msgs/msg/Clock', '/odom': 'nav_msgs/msg/Odometry',
-    '/imu': 'sensor_msgs/msg/Imu', '/status': 'diagnostic_msgs/msg/DiagnosticArray',
+    '/imu': 'sensor_msgs/msg/Imu', '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
     '/scenario/events': 'std_msgs/msg/String', '/analysis': 'std_msgs/msg/Float64MultiArray',
     '/markers': 'visualization_msgs/msg/MarkerArray', '/tf': 'tf2_msgs/msg/TFMessage',
     **{f'/{topic}': 'std_msgs/msg/Float64' for topic in FLOAT_TOPICS}}
@@ -91,9 +93,14 @@ def test_run02_through_the_nodes_equals_the_offline_run(domain_id, tmp_path,
     assert len(events) == 3 and events[0] == 'start run02' and events[-1] == 'end'
     capsize_s = float(re.fullmatch(r'capsized at ([0-9.]+) s', events[1]).group(1))
     assert capsize_s == pytest.approx(39.1, abs=1.0)  # MODEL.md §9, Run 2
-    # Messages per topic in the bag = what the simulator published (final status, log).
-    final = status_counts(messages['/status'][-1][1])
-    assert final == {topic: len(messages[topic]) for topic in final}
+    # Messages per topic in the bag = what the simulator published (final status, log);
+    # /diagnostics also holds the player's status at each of its events.
+    statuses = [m for _, m in messages['/diagnostics'] if m.status[0].name == '/sim_node']
+    final = status_counts(statuses[-1])
+    in_bag = {topic: len(messages[topic]) for topic in final}
+    in_bag['/diagnostics'] = len(statuses)
+    assert final == in_bag
+    assert len(messages['/diagnostics']) - len(statuses) == len(events)
     assert set(final) == {'/' + t.lstrip('/') for t in SIM_TOPICS}
     logged = re.search(r'\[sim_node\]: published \d+ messages: (.*)', output.out + output.err)
     items = (item.rsplit(' ', 1) for item in logged.group(1).split(', '))
@@ -141,7 +148,7 @@ def test_commands_sign_and_garbage(nodes, probe, tmp_path):
     nodes.start('sim_node', {'scenario': str(scenario), 'real_time_factor': 10.0}, log)
     received = {topic: [] for topic in TICK_TYPES}
     reliable = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
-    for topic, msg_type in {**TICK_TYPES, 'status': DiagnosticArray}.items():
+    for topic, msg_type in {**TICK_TYPES, '/diagnostics': DiagnosticArray}.items():
         received[topic] = []
         probe.node.create_subscription(msg_type, topic, received[topic].append, reliable)
     rudder = probe.node.create_publisher(Float64, 'rudder_cmd', reliable)
@@ -166,23 +173,25 @@ def test_commands_sign_and_garbage(nodes, probe, tmp_path):
         for msg in topic_messages:
             assert all(map(math.isfinite, finite_values(msg))), topic
     assert abs(received['rudder_angle'][-1].data) <= math.radians(35.0) + 1e-12
-    nodes.stop('sim_node')
-    text = log.read_text()
-    for warning in ('rudder_cmd nan rejected: not finite', 'throttle_cmd nan rejected',
-                    'beyond the rudder limit', 'clamped to [-1, 1]'):
-        assert warning in text
+    # Counted in the diagnostics: 3 non-finite values rejected and 2 clamped on each topic.
+    counts = ('rejected commands', 'clamped commands')
+    probe.spin_until(lambda: received['/diagnostics'] and [
+        status_values(received['/diagnostics'][-1])[key] for key in counts] == ['6', '4'],
+        what='the bad commands counted in the diagnostics')
 
 
-def test_recorder_stopped_by_sigint_leaves_a_complete_bag(nodes, tmp_path):
+def test_recorder_stopped_by_sigint_leaves_a_complete_bag(nodes, probe, tmp_path):
     log = tmp_path / 'recorder.log'
     bag = tmp_path / 'bag'
-    nodes.start('sim_node', {'real_time_factor': 5.0})
+    nodes.start('sim_node', {'real_time_factor': 5.0, 'start_paused': True})
     recorder = nodes.start('recorder', {'output': str(bag), 'compression': 'zstd',
                                         'topics': list(SIM_TOPICS), 'scenario': 'run02'}, log)
     deadline = time.monotonic() + 30.0
     while 'recording' not in log.read_text():
         assert recorder.poll() is None and time.monotonic() < deadline, log.read_text()
         time.sleep(0.1)
+    pause = probe.node.create_client(SetBool, 'pause')
+    assert probe.call(pause, SetBool.Request(data=False)).success  # the run starts
     time.sleep(1.0)  # let it record a while
     assert nodes.stop('recorder') == 0, log.read_text()
     with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:

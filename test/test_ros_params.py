@@ -57,7 +57,7 @@ def _set(probe, service: str, **values):
 def test_sim_parameters_are_validated_and_applied_whole(nodes, probe):
     nodes.start('sim_node', {'start_paused': True})
     statuses = []
-    probe.node.create_subscription(DiagnosticArray, 'status',
+    probe.node.create_subscription(DiagnosticArray, '/diagnostics',
                                    lambda msg: statuses.append(status_values(msg)),
                                    QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
     service = 'sim_node/set_parameters'

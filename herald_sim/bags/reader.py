@@ -80,7 +80,7 @@ def _read(bag: Path, namespace: str) -> Tuple[Odometry, Floats, EndStatus]:
                     pose.orientation.x, pose.orientation.y, pose.orientation.z,
                     pose.orientation.w, twist.linear.x, twist.linear.y, twist.linear.z,
                     twist.angular.x, twist.angular.y, twist.angular.z)
-            elif topic == STATUS_TOPIC and end is None:
+            elif connection.topic == STATUS_TOPIC and end is None:
                 msg = typestore.deserialize_cdr(raw, connection.msgtype)
                 status = {pair.key: pair.value for pair in msg.status[0].values}
                 if status.get(StatusKey.STATE) in (CAPSIZED, FINISHED, ERROR):

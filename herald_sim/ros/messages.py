@@ -7,8 +7,9 @@ All values are SI, REP-103 / REP-105 (``herald_sim.ros.frames``): odom ENU, base
 FLU, heel and roll moments > 0 starboard down, rudder angle > 0 port helm.
 """
 
+from dataclasses import dataclass
 import math
-from typing import Dict, Mapping, Optional
+from typing import Any, Dict, Mapping, Optional
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -16,11 +17,12 @@ from herald_sim.analysis.channel import analysis_values, FIELDS
 from herald_sim.model.dynamics import DELTA, MW, P, PHI, PSI, R, U, V, X0, Y0
 from herald_sim.model.simulation import Sample, Scenario
 from herald_sim.ros import frames
-from herald_sim.ros.interface import ANALYSIS_TOPIC, FLOAT_TOPICS, StatusKey
+from herald_sim.ros.interface import ANALYSIS_TOPIC, EVENT_LOG_PREFIX, FLOAT_TOPICS, StatusKey
 from herald_sim.ros.markers import ShipMarkers
 from herald_sim.runtime.loop import CAPSIZED, ERROR, FINISHED, run_state
-from herald_sim.runtime.timeline import NANOSECONDS
+from herald_sim.runtime.timeline import ERROR_EVENT_PREFIX, NANOSECONDS
 from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import Log
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
@@ -42,11 +44,17 @@ def stamp(stamp_ns: int) -> Time:
     return Time(sec=sec, nanosec=nanosec)
 
 
+def stamp_ns_of(time: Time) -> int:
+    """Return a builtin_interfaces/Time in ns (the inverse of ``stamp``)."""
+    return time.sec * NANOSECONDS + time.nanosec
+
+
 class SimMessages:
-    """The messages of a run, allocated once and refilled in place."""
+    """The messages of a run, allocated once and refilled in place (frame ids given)."""
 
     def __init__(self, scenario: Scenario, odom_frame: str = 'odom',
-                 base_frame: str = 'base_link') -> None:
+                 base_frame: str = 'base_link',
+                 footprint_frame: str = 'base_footprint') -> None:
         self.stamp = Time()
         """Shared by every header of a tick and its clock: set once per tick."""
         self.clock = Clock(clock=self.stamp)
@@ -69,6 +77,9 @@ class SimMessages:
         self.odom.header.frame_id = odom_frame
         self.odom.child_frame_id = base_frame
         self.imu.header.frame_id = base_frame
+        self.footprint_frame = footprint_frame
+        self._tf: Any = None
+        """The /tf message, made on first use (tf2_msgs exists only on a ROS install)."""
         self.scenario = scenario
         ship = scenario.config.ship
         self._restoring_scale_n_m = ship.weight_n * ship.gm_m
@@ -124,7 +135,8 @@ class SimMessages:
 
     def status(self, stamp_ns: int, sample: Sample, counts: Mapping[str, int], *,
                paused: bool = False, error: str = '', node_name: str = 'sim_node',
-               real_time_factor: Optional[float] = None) -> DiagnosticArray:
+               real_time_factor: Optional[float] = None,
+               counters: Optional['RunCounters'] = None) -> DiagnosticArray:
         """
         Return the run's diagnostics at ``stamp_ns`` for the state of ``sample``.
 
@@ -133,7 +145,53 @@ class SimMessages:
         """
         return status_message(self.scenario, stamp_ns, sample, counts, paused=paused,
                               error=error, node_name=node_name,
-                              real_time_factor=real_time_factor)
+                              real_time_factor=real_time_factor, counters=counters)
+
+    def fill_tf(self) -> Any:
+        """
+        Fill the tick's /tf from its odometry (after ``fill_state``; where ``LIVE_TF``).
+
+        odom -> footprint carries the position and the yaw, footprint -> base the heel
+        and the trim (``frames.footprint_split``).
+        """
+        if self._tf is None:
+            self._tf = _transforms(self.stamp, self.odom.header.frame_id,
+                                   self.footprint_frame, self.odom.child_frame_id)
+        to_footprint, to_base = self._tf.transforms
+        position, q = self.odom.pose.pose.position, self.odom.pose.pose.orientation
+        yaw, roll_pitch = frames.footprint_split(frames.Quaternion(q.x, q.y, q.z, q.w))
+        translation = to_footprint.transform.translation
+        translation.x, translation.y, translation.z = position.x, position.y, position.z
+        for rotation, value in ((to_footprint.transform.rotation, yaw),
+                                (to_base.transform.rotation, roll_pitch)):
+            rotation.x, rotation.y, rotation.z, rotation.w = map(float, value)
+        return self._tf
+
+
+def _transforms(stamp: Time, odom_frame: str, footprint_frame: str, base_frame: str) -> Any:
+    """Return a TFMessage of odom -> footprint -> base, sharing the tick's stamp."""
+    from geometry_msgs.msg import TransformStamped
+    from tf2_msgs.msg import TFMessage  # a ROS 2 install only (LIVE_TF)
+
+    transforms = []
+    for parent, child in ((odom_frame, footprint_frame), (footprint_frame, base_frame)):
+        transform = TransformStamped(child_frame_id=child)
+        transform.header.stamp = stamp
+        transform.header.frame_id = parent
+        transforms.append(transform)
+    return TFMessage(transforms=transforms)
+
+
+@dataclass
+class RunCounters:
+    """What sim_node counts in a run besides its messages (reported in its status)."""
+
+    run: int = 1
+    """The run of the node (``StatusKey.RUN``): an offline bag holds run 1."""
+    rejected_commands: int = 0
+    clamped_commands: int = 0
+    missed_ticks: Optional[int] = None
+    """Late ticks on the wall clock; None where no wall-clock schedule applies."""
 
 
 def _flag(value: bool) -> str:
@@ -147,8 +205,10 @@ def _seconds(value: Optional[float]) -> str:
 def status_message(scenario: Scenario, stamp_ns: int, sample: Sample,
                    counts: Mapping[str, int], *, paused: bool = False, error: str = '',
                    node_name: str = 'sim_node',
-                   real_time_factor: Optional[float] = None) -> DiagnosticArray:
+                   real_time_factor: Optional[float] = None,
+                   counters: Optional[RunCounters] = None) -> DiagnosticArray:
     """Return the diagnostics of a run (see ``SimMessages.status``)."""
+    counters = counters or RunCounters()
     state = run_state(sample, error)
     t_s = sample.time_s
     if state == ERROR:
@@ -167,6 +227,7 @@ def status_message(scenario: Scenario, stamp_ns: int, sample: Sample,
     key = StatusKey
     values = {
         key.SCENARIO: scenario.name,
+        key.RUN: str(counters.run),
         key.STATE: state,
         key.ERROR: error,
         key.PAUSED: _flag(paused),
@@ -180,18 +241,53 @@ def status_message(scenario: Scenario, stamp_ns: int, sample: Sample,
         key.WATER: repr(sample.state[MW]),
         key.HEEL_RAD: repr(heel),
         key.HEEL_DEG: f'{math.degrees(heel):.2f}',
+        key.REJECTED_COMMANDS: str(counters.rejected_commands),
+        key.CLAMPED_COMMANDS: str(counters.clamped_commands),
         key.REAL_TIME_FACTOR: ('n/a' if real_time_factor is None
                                else f'{real_time_factor:.2f}'),
+        key.MISSED_TICKS: 'n/a' if counters.missed_ticks is None else str(counters.missed_ticks),
         **{f'{key.PUBLISHED_PREFIX}{topic}': str(count) for topic, count in counts.items()},
     }
+    return _diagnostics(stamp_ns, level, node_name, text, scenario.name, values)
+
+
+def player_status_message(scenario_name: str, stamp_ns: int, event: str, *, run: int,
+                          counts: Mapping[str, int], node_name: str) -> DiagnosticArray:
+    """
+    Return the scenario player's diagnostics at one of its events (stamped at its sim time).
+
+    The message is the event (level ERROR for a simulator error); the values name the
+    scenario, the simulator's run being played and the player's message counts.
+    """
+    key = StatusKey
+    values = {key.SCENARIO: scenario_name, key.RUN: str(run),
+              **{f'{key.PUBLISHED_PREFIX}{topic}': str(count) for topic, count in counts.items()}}
+    level = (DiagnosticStatus.ERROR if event.startswith(ERROR_EVENT_PREFIX)
+             else DiagnosticStatus.OK)
+    return _diagnostics(stamp_ns, level, node_name, event, scenario_name, values)
+
+
+def _diagnostics(stamp_ns: int, level: bytes, name: str, message: str, hardware_id: str,
+                 values: Mapping[str, str]) -> DiagnosticArray:
     array = DiagnosticArray()
     array.header.stamp = stamp(stamp_ns)
     array.status = [DiagnosticStatus(
-        level=level, name=node_name, message=text, hardware_id=scenario.name,
+        level=level, name=name, message=message, hardware_id=hardware_id,
         values=[KeyValue(key=k, value=v) for k, v in values.items()])]
     return array
+
+
+def event_log(stamp_ns: int, text: str, logger_name: str) -> Log:
+    """Return the /rosout entry of a player's event, as its logger writes it (INFO)."""
+    return Log(stamp=stamp(stamp_ns), level=Log.INFO, name=logger_name,
+               msg=EVENT_LOG_PREFIX + text)
 
 
 def status_values(array: DiagnosticArray) -> Dict[str, str]:
     """Return the key-value pairs of a status message built by ``status_message``."""
     return {pair.key: pair.value for pair in array.status[0].values} if array.status else {}
+
+
+def status_name(array: DiagnosticArray) -> str:
+    """Return the name of the (first) status of a DiagnosticArray: its node."""
+    return array.status[0].name if array.status else ''

@@ -3,18 +3,25 @@ Process entry of the herald_sim nodes: rclpy start-up, clean stop on a signal, e
 
 rclpy's own signal handler shuts the context down at once; the nodes instead finish
 their work on SIGINT or SIGTERM (the recorder closes its bag, the simulator logs its
-message counts), so they install ``StopRequest`` and poll it.
+message counts), so they install ``StopRequest`` and poll it.  ``--help`` prints a
+node's parameters, topics and services without starting ROS.  Parameters of type
+double also take integers (``-p rate_hz:=100``): they are converted, at start-up and
+in set-parameters calls, so that they stay doubles with their ranges checked.
 """
 
 import copy
+from dataclasses import dataclass, field
 import signal
 import sys
-from typing import Any, Callable, Dict, List, Optional, Tuple
+import textwrap
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
 from herald_sim.config import ConfigError
+from herald_sim.config.errors import clip
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
 import rclpy
-from rclpy.exceptions import ParameterException
+from rclpy.exceptions import NameValidationException, ParameterException
+from rclpy.impl.implementation_singleton import rclpy_implementation
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
@@ -24,6 +31,12 @@ EXIT_FAILURE = 1
 EXIT_BAD_CONFIGURATION = 2
 STRING, STRINGS = ParameterType.PARAMETER_STRING, ParameterType.PARAMETER_STRING_ARRAY
 DOUBLE, BOOL = ParameterType.PARAMETER_DOUBLE, ParameterType.PARAMETER_BOOL
+INTEGER = ParameterType.PARAMETER_INTEGER
+MAX_REASON_CHARS = 400
+"""Longest reason given for a rejected parameter or a start-up error."""
+HELP_OPTIONS = ('-h', '--help')
+ParameterTable = Dict[str, Tuple[Any, ParameterDescriptor]]
+"""A node's parameters: {name: (default, descriptor)}."""
 
 
 class NodeError(RuntimeError):
@@ -51,14 +64,23 @@ def read_once(type_: int, description: str, **constraints) -> ParameterDescripto
                                **constraints)
 
 
-def declare_parameters(node: Node, table: Dict[str, Tuple[Any, ParameterDescriptor]]) -> dict:
+def declare_parameters(node: Node, table: ParameterTable) -> dict:
     """
     Declare ``{name: (default, descriptor)}`` and return the values (overrides applied).
 
     rclpy 7 infers the type of an empty list default as a byte array, so a string array
     is declared by its type, set to its default when no override was given, and only then
-    made read-only if its descriptor says so.
+    made read-only if its descriptor says so.  An integer given for a double is taken as
+    that double (``-p rate_hz:=100``), here and in later set-parameters calls.
     """
+    doubles = {name for name, (_, descriptor) in table.items() if descriptor.type == DOUBLE}
+    overrides = node._parameter_overrides  # rclpy keeps the command line's values here
+    for name in doubles:
+        given = overrides.get(name)
+        if given is not None and given.type_ == Parameter.Type.INTEGER:
+            overrides[name] = Parameter(name, Parameter.Type.DOUBLE, float(given.value))
+    node.add_pre_set_parameters_callback(
+        lambda parameters: [as_double(p) if p.name in doubles else p for p in parameters])
     values = {}
     for name, (default, descriptor) in table.items():
         if descriptor.type != ParameterType.PARAMETER_STRING_ARRAY:
@@ -75,30 +97,91 @@ def declare_parameters(node: Node, table: Dict[str, Tuple[Any, ParameterDescript
     return values
 
 
+def as_double(parameter: Parameter) -> Parameter:
+    """Return an integer parameter as the double of the same value (others unchanged)."""
+    if parameter.type_ != Parameter.Type.INTEGER:
+        return parameter
+    return Parameter(parameter.name, Parameter.Type.DOUBLE, float(parameter.value))
+
+
 def parameter_error(node: str, name: str, problem: str) -> ConfigError:
     """Return the error of a bad parameter of ``node``."""
     return ConfigError(f'{node} parameters', name, problem)
 
 
 def rejected(reason: str) -> SetParametersResult:
-    """Return the result of a rejected parameter change."""
-    return SetParametersResult(successful=False, reason=reason)
+    """Return the result of a rejected parameter change (a reason of bounded length)."""
+    return SetParametersResult(successful=False, reason=clip(reason, MAX_REASON_CHARS))
+
+
+@dataclass(frozen=True)
+class NodeHelp:
+    """What ``--help`` prints about a node: its parameters, topics and services."""
+
+    usage: str
+    summary: str
+    parameters: ParameterTable
+    publishes: Sequence[Tuple[str, str, str]] = ()
+    """(topic, type, QoS) of each publication."""
+    subscribes: Sequence[Tuple[str, str, str]] = ()
+    services: Sequence[Tuple[str, str, str]] = ()
+    """(name, type, what it does)."""
+    notes: Sequence[str] = field(default_factory=tuple)
+
+    def text(self) -> str:
+        """Return the help text."""
+        lines = [f'usage: {self.usage}', '', self.summary, '', 'parameters (-p NAME:=VALUE):']
+        for name, (default, descriptor) in self.parameters.items():
+            kind = Parameter.Type(descriptor.type).name.lower().replace('_', ' ')
+            flags = ', read-only' if descriptor.read_only else ''
+            lines.append(f'  {name} ({kind}, default {default!r}{flags})')
+            limits = [f'{r.from_value:g} to {r.to_value:g}' for r in
+                      (*descriptor.floating_point_range, *descriptor.integer_range)]
+            for text in (descriptor.description,
+                         '; '.join([*limits, *filter(None, [descriptor.additional_constraints])])):
+                if text:
+                    lines.append(textwrap.fill(text, 88, initial_indent=' ' * 6,
+                                               subsequent_indent=' ' * 6))
+        for title, rows in (('publishes', self.publishes), ('subscribes', self.subscribes),
+                            ('services', self.services)):
+            if rows:
+                lines += ['', f'{title}:'] + [f'  {a}  {b}  ({c})' for a, b, c in rows]
+        if self.notes:
+            lines += [''] + list(self.notes)
+        return '\n'.join(lines)
+
+
+def wants_help(args: Optional[List[str]]) -> bool:
+    """Whether the command line asks for help (before any ``--ros-args``)."""
+    argv = sys.argv[1:] if args is None else args
+    own = argv[:argv.index('--ros-args')] if '--ros-args' in argv else argv
+    return any(arg in HELP_OPTIONS for arg in own)
 
 
 def run_node(program: str, body: Callable[[StopRequest], int],
-             args: Optional[List[str]] = None) -> int:
+             args: Optional[List[str]] = None, help_: Optional[NodeHelp] = None) -> int:
     """
     Initialise rclpy without its signal handlers, run ``body`` and return its exit code.
 
-    A ``ConfigError`` or rclpy ``ParameterException`` (bad parameters, no such
-    scenario) exits with 2, a ``NodeError`` with 1; the reason is printed on stderr.
-    Anything else is a programming error and keeps its traceback.
+    ``--help`` prints ``help_`` and exits 0 without starting ROS.  A command line rcl
+    cannot read, a ``ConfigError`` or an rclpy ``ParameterException`` (bad parameters,
+    no such scenario) or a bad name exits with 2, a ``NodeError`` with 1; the reason
+    is printed on stderr, shortened.  Anything else is a programming error and keeps
+    its traceback.
     """
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    if help_ is not None and wants_help(args):
+        print(help_.text())
+        return EXIT_OK
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    except rclpy_implementation.RCLError as error:
+        print(f'{program}: error: the command line: {clip(str(error), MAX_REASON_CHARS)}',
+              file=sys.stderr)
+        return EXIT_BAD_CONFIGURATION
     try:
         return body(StopRequest())
-    except (ConfigError, ParameterException) as error:
-        print(f'{program}: error: {error}', file=sys.stderr)
+    except (ConfigError, ParameterException, NameValidationException) as error:
+        print(f'{program}: error: {clip(str(error), MAX_REASON_CHARS)}', file=sys.stderr)
         return EXIT_BAD_CONFIGURATION
     except NodeError as error:
         print(f'{program}: error: {error}', file=sys.stderr)

@@ -31,7 +31,7 @@ from herald_sim.bags.writer import BagWriter, custom_data
 from herald_sim.config import ConfigError, load_scenario, scenario_setup
 from herald_sim.ros.interface import (
     CLOCK_TOPIC, COMPRESSIONS, EVENTS_TOPIC, PROGRESS_QOS, PROGRESS_TOPIC, published_counts,
-    RECORDED_TOPICS, STATUS_TOPIC, TF_TOPIC)
+    RECORDED_TOPICS, STATUS_TOPIC, StatusKey, TF_TOPIC)
 from herald_sim.ros.messages import status_values
 from herald_sim.ros.node_main import (
     declare_parameters, DOUBLE, EXIT_FAILURE, EXIT_OK, NodeError, parameter_error, read_once,
@@ -161,6 +161,8 @@ class Recorder(Node):
         self.writer = BagWriter(self.output, self.compression)
         self.stamp_kinds: Dict[str, str] = {}
         self.sim_counts: Dict[str, int] = {}
+        self._last_statuses: Dict[str, tuple] = {}
+        self._counts_by_node: Dict[str, Dict[str, int]] = {}
         self.sim_time = SimTimeLog()
         self.pending: deque = deque()
         self.end_seen_at: Optional[float] = None
@@ -238,6 +240,8 @@ class Recorder(Node):
                 self._progress.publish(self._progress_msg)
 
     def _write(self, topic: str, data: bytes, info: dict) -> None:
+        if topic == self.status_topic and not self._note_status(data):
+            return  # a repeat of the last diagnostics of its node: written once
         kind = self.stamp_kinds[topic]
         published_ns = info['source_timestamp']
         if kind == 'clock time':
@@ -247,9 +251,7 @@ class Recorder(Node):
             self._store(topic, stamp_ns, data)
             if kind == 'clock':
                 self.sim_time.add_clock(published_ns, stamp_ns)
-        if topic == self.status_topic:
-            self._note_status(data)
-        elif topic == self.events_topic:
+        if topic == self.events_topic:
             self._note_event(data)
         self._write_pending(final=False)
 
@@ -263,9 +265,22 @@ class Recorder(Node):
     def _store(self, topic: str, stamp_ns: int, data: bytes) -> None:
         self.writer.write(topic, stamp_ns, data)
 
-    def _note_status(self, data: bytes) -> None:
-        values = status_values(deserialize_message(data, DiagnosticArray))
-        self.sim_counts = published_counts(values)
+    def _note_status(self, data: bytes) -> bool:
+        """Note a node's status and its counts; return False if it repeats its last one."""
+        msg = deserialize_message(data, DiagnosticArray)
+        values = status_values(msg)
+        name = msg.status[0].name if msg.status else ''
+        key = (msg.header.stamp.sec, msg.header.stamp.nanosec,
+               values.get(StatusKey.PUBLISHED_PREFIX + self.status_topic))
+        if self._last_statuses.get(name) == key:
+            return False
+        self._last_statuses[name] = key
+        self._counts_by_node[name] = published_counts(values)
+        self.sim_counts = {}
+        for counts in self._counts_by_node.values():  # /diagnostics has several publishers
+            for topic, count in counts.items():
+                self.sim_counts[topic] = self.sim_counts.get(topic, 0) + count
+        return True
 
     def _note_event(self, data: bytes) -> None:
         text = deserialize_message(data, String).data

@@ -3,53 +3,67 @@ ROS 2 node ``scenario_player``: play a scenario through the simulator, on sim ti
 
     python -m herald_sim.ros.scenario_player --ros-args -p scenario:=run02
 
-It waits for the simulator's services, pauses it, sets its ``scenario`` and
-``overrides`` parameters (atomically), optionally waits until a recorder subscribes
-to ``recorder_topics``, resets it and plays the timeline as the offline runner does
-(``herald_sim.runtime.offline.play``, through the same ``Timeline``): the entries at
-t = 0 before the first tick, then the simulator is resumed with its ``pause_at_s``
-set to the next entry's time, and the entry's rudder (converted to the ROS sign,
-> 0 port helm) and throttle commands are sent while it waits there, so they act from
-exactly their tick.  Every step is announced on scenario/events (reliable, transient
-local).  When the simulator reports the run over (capsize or end time) it announces
-the outcome and 'end' and exits 0; any failure exits non-zero with a message.
+It waits for the simulator's services and pauses it.  If the simulator already holds
+this scenario (same file, same overrides) in a run that has not started (paused, no
+tick published: ``sim_node`` started with ``start_paused`` and the same scenario, as
+``herald-sim replay`` and the launch file do), it plays that run; otherwise it sets
+the simulator's ``scenario`` and ``overrides`` (atomically), which starts a new run,
+paused at t = 0.  Then, if ``wait_for_recorder``, it waits until another node
+subscribes to every one of ``recorder_topics`` (at most ``timeout_s``), and plays the
+timeline as the offline runner does (``herald_sim.runtime.offline.play``, through the
+same ``Timeline``): the entries at t = 0 before the first tick, then the simulator is
+resumed with its ``pause_at_s`` set to the next entry's time, and the entry's rudder
+(converted to the ROS sign, > 0 port helm) and throttle commands are sent while it
+waits there, so they act from exactly their tick.  The run is never reset once a
+recorder may be listening, so a bag holds this one run only.
+
+Every step is an event, announced on scenario/events (reliable, transient local),
+logged ('event: ...', so on /rosout too) and reported in the player's own status on
+/diagnostics, stamped with the event's sim time.  When the simulator reports the run
+over (capsize or end time) it announces the outcome and 'end' and exits 0; any
+failure exits non-zero with a message.
 """
 
 from collections import deque
 import os
 from pathlib import Path
 import time
-from typing import List, Optional
+from typing import Deque, Dict, List, Optional, Tuple
 
 from diagnostic_msgs.msg import DiagnosticArray
 from herald_sim.config import load_scenario, scenario_path
 from herald_sim.model.simulation import Command
 from herald_sim.ros.frames import ros_rudder_from_model
 from herald_sim.ros.interface import (
-    COMMAND_QOS, EVENTS_QOS, EVENTS_TOPIC, RECORDED_TOPICS, RUDDER_CMD_TOPIC,
-    STATUS_SUBSCRIPTION_QOS, STATUS_TOPIC, StatusKey, THROTTLE_CMD_TOPIC)
+    CLOCK_TOPIC, COMMAND_QOS, DIAGNOSTICS_QOS, EVENT_LOG_PREFIX, EVENTS_QOS, EVENTS_TOPIC,
+    published_counts, RECORDED_TOPICS, RUDDER_CMD_TOPIC, STATUS_SUBSCRIPTION_QOS,
+    STATUS_TOPIC, StatusKey, THROTTLE_CMD_TOPIC)
+from herald_sim.ros.messages import player_status_message, stamp_ns_of, status_name
 from herald_sim.ros.messages import status_values
 from herald_sim.ros.node_main import (
-    BOOL, declare_parameters, DOUBLE, EXIT_FAILURE, EXIT_OK, NodeError, parameter_error,
-    read_once, run_node, StopRequest, STRING, STRINGS)
+    BOOL, declare_parameters, DOUBLE, EXIT_FAILURE, EXIT_OK, NodeError, NodeHelp,
+    parameter_error, read_once, run_node, StopRequest, STRING, STRINGS)
 from herald_sim.ros.qos import rclpy_qos
 from herald_sim.runtime.loop import CAPSIZED, ERROR, FINISHED
 from herald_sim.runtime.timeline import (
     command_label, END_EVENT, error_event, NANOSECONDS, outcome_event, reached, start_event,
-    Timeline, to_ns)
-from rcl_interfaces.srv import SetParameters, SetParametersAtomically
+    Timeline)
+from rcl_interfaces.msg import FloatingPointRange
+from rcl_interfaces.srv import GetParameters, SetParameters, SetParametersAtomically
 from rclpy.duration import Duration
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
-from rclpy.parameter import Parameter
+from rclpy.parameter import Parameter, parameter_value_to_python
+from rclpy.qos_overriding_options import QoSOverridingOptions
 from std_msgs.msg import Float64, String
-from std_srvs.srv import SetBool, Trigger
+from std_srvs.srv import SetBool
 
 SPIN_S = 0.1
 POLL_S = 0.05
 DELIVERY_TIMEOUT_S = 5.0
 """How long to wait for the acknowledgement of a command or event."""
-
+Status = Tuple[int, Dict[str, str]]
+"""A status of the simulator: its header stamp (ns) and its values."""
 
 PARAMETERS = {
     'scenario': ('run02', read_once(STRING, 'scenario name (run02) or file')),
@@ -58,11 +72,22 @@ PARAMETERS = {
         STRING, "model file to check the scenario against; '' is the packaged one")),
     'sim_node': ('sim_node', read_once(STRING, "the simulator's node name")),
     'timeout_s': (30.0, read_once(
-        DOUBLE, 'wall-clock limit of each wait (services, recorder, status)')),
+        DOUBLE, 'wall-clock limit of each wait (services, recorder, status); an integer '
+                'is taken as the same double',
+        floating_point_range=[FloatingPointRange(from_value=0.1, to_value=86400.0)])),
     'wait_for_recorder': (False, read_once(
-        BOOL, 'start once another node subscribes to every recorder_topics')),
+        BOOL, 'start once another node subscribes to every recorder_topics (fails after '
+              'timeout_s without one)')),
     'recorder_topics': (RECORDED_TOPICS, read_once(STRINGS, 'topics the recorder must take')),
 }
+
+
+def _same_scenario(a: str, b: str) -> bool:
+    """Whether two scenario names or paths are the same file."""
+    try:
+        return scenario_path(a).resolve() == scenario_path(b).resolve()
+    except (OSError, ValueError):  # not found, or not a usable path: not the same
+        return False
 
 
 class ScenarioPlayer(Node):
@@ -77,23 +102,38 @@ class ScenarioPlayer(Node):
         self.scenario = load_scenario(self.params['scenario'],
                                       Path(model_file) if model_file else None, self.overrides)
         self.scenario_file = scenario_path(self.params['scenario'])
+        self.origin_ns = self.scenario.origin_ns
         self.timeout_s = self.params['timeout_s']
         sim = self.params['sim_node']
-        self.events = self.create_publisher(String, EVENTS_TOPIC, rclpy_qos(EVENTS_QOS))
+        overridable = QoSOverridingOptions.with_default_policies()
+        self.events = self.create_publisher(String, EVENTS_TOPIC, rclpy_qos(EVENTS_QOS),
+                                            qos_overriding_options=overridable)
+        self.diagnostics = self.create_publisher(DiagnosticArray, STATUS_TOPIC,
+                                                 rclpy_qos(DIAGNOSTICS_QOS),
+                                                 qos_overriding_options=overridable)
         command_qos = rclpy_qos(COMMAND_QOS)
-        self.rudder = self.create_publisher(Float64, RUDDER_CMD_TOPIC, command_qos)
-        self.throttle = self.create_publisher(Float64, THROTTLE_CMD_TOPIC, command_qos)
-        self.reset_client = self.create_client(Trigger, 'reset')
+        self.rudder = self.create_publisher(Float64, RUDDER_CMD_TOPIC, command_qos,
+                                            qos_overriding_options=overridable)
+        self.throttle = self.create_publisher(Float64, THROTTLE_CMD_TOPIC, command_qos,
+                                              qos_overriding_options=overridable)
         self.pause_client = self.create_client(SetBool, 'pause')
         self.parameters_client = self.create_client(SetParameters, f'{sim}/set_parameters')
         self.atomic_client = self.create_client(SetParametersAtomically,
                                                 f'{sim}/set_parameters_atomically')
+        self.get_client = self.create_client(GetParameters, f'{sim}/get_parameters')
+        self.sim_name = self.resolve_service_name(sim)
+        """The simulator's fully qualified name: the name of its status."""
         self.create_subscription(DiagnosticArray, STATUS_TOPIC, self._on_status,
                                  rclpy_qos(STATUS_SUBSCRIPTION_QOS))
         self._executor = EventsExecutor()
         self._executor.add_node(self)
-        self.statuses: deque = deque()
+        self.statuses: Deque[Status] = deque()
         """The simulator's statuses not yet looked at, oldest first."""
+        self.last_status: Optional[Status] = None
+        self.run = 0
+        """The simulator's run being played."""
+        self.published = {self.events.topic_name: 0, self.diagnostics.topic_name: 0}
+        """The player's messages of this run, as its status reports them."""
 
     # ---------------------------------------------------------------- helpers
 
@@ -115,17 +155,22 @@ class ScenarioPlayer(Node):
                                 f'(are the other nodes running, in ROS_DOMAIN_ID {domain}?)')
             self._executor.spin_once(timeout_sec=POLL_S)
 
-    def announce(self, text: str) -> None:
-        """Publish an event on scenario/events and log it."""
+    def announce(self, text: str, stamp_ns: int) -> None:
+        """Publish an event on scenario/events and in the player's status; log it."""
         self.events.publish(String(data=text))
-        self.get_logger().info(f'event: {text}')
+        self.published[self.events.topic_name] += 1
+        self.published[self.diagnostics.topic_name] += 1
+        self.diagnostics.publish(player_status_message(
+            self.scenario.name, stamp_ns, text, run=self.run, counts=self.published,
+            node_name=self.get_fully_qualified_name()))
+        self.get_logger().info(EVENT_LOG_PREFIX + text)
 
-    def _send(self, command: Command) -> None:
+    def _send(self, command: Command, stamp_ns: int) -> None:
         if command.rudder_rad is not None:
             self.rudder.publish(Float64(data=ros_rudder_from_model(command.rudder_rad)))
         if command.throttle is not None:
             self.throttle.publish(Float64(data=command.throttle))
-        self.announce(command_label(command))
+        self.announce(command_label(command), stamp_ns)
 
     def _delivered(self, publisher, what: str) -> None:
         """Wait until every subscriber acknowledged what ``publisher`` sent."""
@@ -138,22 +183,62 @@ class ScenarioPlayer(Node):
                    'pause' if paused else 'unpause')
 
     def _on_status(self, msg: DiagnosticArray) -> None:
-        self.statuses.append(status_values(msg))
+        if status_name(msg) == self.sim_name:  # not the player's own, nor another node's
+            status = (stamp_ns_of(msg.header.stamp), status_values(msg))
+            self.statuses.append(status)
+            self.last_status = status
 
     def _has_foreign_subscriber(self, topic: str) -> bool:
         me = (self.get_name(), self.get_namespace())
         return any((info.node_name, info.node_namespace) != me
                    for info in self.get_subscriptions_info_by_topic(topic))
 
+    def _latest(self, accept, what: str, stop: StopRequest) -> Status:
+        """Wait for a simulator status that ``accept``s; return the latest one."""
+        self._wait(lambda: self.last_status is not None and accept(self.last_status[1]),
+                   what, stop)
+        assert self.last_status is not None
+        return self.last_status
+
     # ---------------------------------------------------------------- the run
 
     def prepare(self, stop: StopRequest) -> None:
-        """Connect to the simulator, configure and reset it, wait for the recorder."""
-        clients = (self.reset_client, self.pause_client, self.parameters_client,
-                   self.atomic_client)
+        """Connect to the simulator, take its fresh run or start one, wait for the recorder."""
+        clients = (self.pause_client, self.parameters_client, self.atomic_client,
+                   self.get_client)
         self._wait(lambda: all(c.service_is_ready() for c in clients),
                    'the services ' + ', '.join(c.srv_name for c in clients), stop)
         self._pause(True)
+        _, status = self._latest(lambda values: values.get(StatusKey.PAUSED) == 'true',
+                                 "the simulator's paused status", stop)
+        if self._fresh(status):
+            self.get_logger().info(f"playing the simulator's run {status[StatusKey.RUN]}, "
+                                   'which has not started yet')
+        else:
+            previous = status[StatusKey.RUN]
+            self._load()
+            _, status = self._latest(lambda values: values.get(StatusKey.RUN) != previous,
+                                     "the simulator's new run", stop)
+        self.run = int(status[StatusKey.RUN])
+        if self.params['wait_for_recorder']:
+            topics = [self.resolve_topic_name(t) for t in self.params['recorder_topics']]
+            self.get_logger().info('waiting for a recorder (at most '
+                                   f'{self.timeout_s:g} s)')
+            self._wait(lambda: all(self._has_foreign_subscriber(t) for t in topics),
+                       'a recorder subscribed to ' + ', '.join(topics), stop)
+
+    def _fresh(self, status: Dict[str, str]) -> bool:
+        """Whether the simulator holds this scenario in a run with no tick yet."""
+        if published_counts(status).get(CLOCK_TOPIC, 1) != 0:
+            return False
+        request = GetParameters.Request(names=['scenario', 'overrides'])
+        scenario, overrides = (parameter_value_to_python(value) for value in self._call(
+            self.get_client, request, 'get_parameters').values)
+        return _same_scenario(scenario, str(self.scenario_file)) and \
+            list(overrides or []) == list(self.overrides)
+
+    def _load(self) -> None:
+        """Set the simulator's scenario and overrides: a new run, paused at t = 0."""
         request = SetParametersAtomically.Request(parameters=[
             Parameter('scenario', value=str(self.scenario_file)).to_parameter_msg(),
             Parameter('overrides', Parameter.Type.STRING_ARRAY,
@@ -163,13 +248,6 @@ class ScenarioPlayer(Node):
         if not result.successful:
             raise parameter_error('scenario_player', 'scenario',
                                   f'the simulator rejected it: {result.reason}')
-        if self.params['wait_for_recorder']:
-            topics = [self.resolve_topic_name(t) for t in self.params['recorder_topics']]
-            self._wait(lambda: all(self._has_foreign_subscriber(t) for t in topics),
-                       'a recorder subscribed to ' + ', '.join(topics), stop)
-        response = self._call(self.reset_client, Trigger.Request(), 'reset')
-        if not response.success:
-            raise NodeError(f'reset failed: {response.message}')
 
     def play(self, stop: StopRequest) -> int:
         """
@@ -179,31 +257,31 @@ class ScenarioPlayer(Node):
         set to the next entry's time, so it stops there again, after that tick's clock
         and before its state.  The entry's commands are sent (and their delivery
         acknowledged) while it is paused, so they act from exactly that tick, as in the
-        offline runner.
+        offline runner.  Each event is stamped with the sim time of its tick.
         """
         timeline = Timeline(self.scenario.timeline)
-        self.announce(start_event(self.scenario.name))
+        stamp_ns = self.origin_ns
+        self.announce(start_event(self.scenario.name), stamp_ns)
         gate_ns = 0
         while True:
             for command in timeline.due(gate_ns):
-                self._send(command)
+                self._send(command, stamp_ns)
             for publisher, what in ((self.rudder, 'rudder_cmd'), (self.throttle, 'throttle_cmd')):
                 self._delivered(publisher, what)
-            next_ns = timeline.next_ns()
-            status = self._resume_until(next_ns, stop)
+            stamp_ns, status = self._resume_until(timeline.next_ns(), stop)
             if status[StatusKey.STATE] in (CAPSIZED, FINISHED, ERROR):
                 break
-            gate_ns = to_ns(float(status[StatusKey.MODEL_TIME]))
+            gate_ns = stamp_ns - self.origin_ns
         if status[StatusKey.STATE] == ERROR:
-            self._end(error_event(status[StatusKey.ERROR]))
+            self._end(error_event(status[StatusKey.ERROR]), stamp_ns)
             return EXIT_FAILURE
         capsized = status[StatusKey.STATE] == CAPSIZED
         time_s = float(status[StatusKey.CAPSIZE_TIME if capsized else StatusKey.MODEL_TIME])
-        self.announce(outcome_event(capsized, time_s))
-        self._end(END_EVENT)
+        self.announce(outcome_event(capsized, time_s), stamp_ns)
+        self._end(END_EVENT, stamp_ns)
         return EXIT_OK
 
-    def _resume_until(self, gate_ns: Optional[int], stop: StopRequest) -> dict:
+    def _resume_until(self, gate_ns: Optional[int], stop: StopRequest) -> Status:
         """Unpause the simulator until it pauses at ``gate_ns`` or the run is over."""
         gate_s = -1.0 if gate_ns is None else gate_ns / NANOSECONDS
         request = SetParameters.Request(parameters=[
@@ -217,7 +295,8 @@ class ScenarioPlayer(Node):
         while True:
             if stop:
                 self._pause(True)
-                self._end(f'aborted by {stop.signal_name}')
+                stamp_ns = self.last_status[0] if self.last_status else self.origin_ns
+                self._end(f'aborted by {stop.signal_name}', stamp_ns)
                 raise NodeError(f'aborted by {stop.signal_name}')
             self._executor.spin_once(timeout_sec=SPIN_S)
             if not self.statuses:
@@ -226,13 +305,14 @@ class ScenarioPlayer(Node):
                 continue
             last_status = time.monotonic()
             while self.statuses:
-                status = self.statuses.popleft()
-                paused = status[StatusKey.PAUSED] == 'true'
-                if status[StatusKey.STATE] in (CAPSIZED, FINISHED, ERROR):
+                stamp_ns, values = status = self.statuses.popleft()
+                if values.get(StatusKey.RUN) != str(self.run):
+                    raise NodeError(f'the simulator started another run ({values.get("run")}) '
+                                    f'while run {self.run} was being played')
+                if values[StatusKey.STATE] in (CAPSIZED, FINISHED, ERROR):
                     return status
-                at_gate = gate_ns is not None and reached(
-                    to_ns(float(status[StatusKey.MODEL_TIME])), gate_ns)
-                if paused and at_gate:
+                at_gate = gate_ns is not None and reached(stamp_ns - self.origin_ns, gate_ns)
+                if values[StatusKey.PAUSED] == 'true' and at_gate:
                     return status
 
     def close(self) -> None:
@@ -240,9 +320,9 @@ class ScenarioPlayer(Node):
         self._executor.shutdown()
         self.destroy_node()
 
-    def _end(self, text: str) -> None:
+    def _end(self, text: str, stamp_ns: int) -> None:
         """Announce ``text``; wait until it is delivered."""
-        self.announce(text)
+        self.announce(text, stamp_ns)
         self._delivered(self.events, 'the events')
 
 
@@ -255,9 +335,27 @@ def _run(stop: StopRequest) -> int:
         player.close()
 
 
+HELP = NodeHelp(
+    usage='scenario_player [--help] [--ros-args -p NAME:=VALUE ...]',
+    summary='Play a scenario through sim_node on sim time; exit 0 when the run ended.',
+    parameters=PARAMETERS,
+    publishes=[(EVENTS_TOPIC, 'std_msgs/msg/String', 'reliable, transient local, depth 100'),
+               (STATUS_TOPIC, 'diagnostic_msgs/msg/DiagnosticArray',
+                'reliable, transient local, depth 1: at each event'),
+               (RUDDER_CMD_TOPIC, 'std_msgs/msg/Float64', 'reliable, volatile'),
+               (THROTTLE_CMD_TOPIC, 'std_msgs/msg/Float64', 'reliable, volatile'),
+               ('/rosout', 'rcl_interfaces/msg/Log', "each event, as 'event: TEXT'")],
+    subscribes=[(STATUS_TOPIC, 'diagnostic_msgs/msg/DiagnosticArray', "the simulator's"),
+                (CLOCK_TOPIC, 'rosgraph_msgs/msg/Clock', 'use_sim_time is true')],
+    services=[('pause, SIM/get_parameters, SIM/set_parameters[_atomically]',
+               'services of sim_node', 'called')],
+    notes=['Exit codes: 0 the run ended, 1 a failure (no simulator, no recorder in time, '
+           'a simulator error), 2 a bad configuration.'])
+
+
 def main(args: Optional[List[str]] = None) -> int:
     """Play the scenario; exit 0 when it ended normally."""
-    return run_node('scenario_player', _run, args)
+    return run_node('scenario_player', _run, args, HELP)
 
 
 if __name__ == '__main__':

@@ -7,22 +7,31 @@ It publishes what the run loop (``herald_sim.runtime.loop.RunLoop``) gives, tick
 tick (``rate_hz`` ticks per sim second, ``substeps`` integration steps each):
 ``/clock``, then the state at that time on odom, imu, heel, water_on_deck,
 moments/{water,turning,restoring}, rudder_angle and analysis
-(``herald_sim.ros.messages``), the markers at about 10 Hz and ``status`` once per sim
-second and whenever the state changes.  Once the run is over (capsize or the
-scenario's end time) sim time stops: nothing more is published until a reset or a
-new scenario.  Paused, it publishes nothing; pausing publishes a status.  With
-``pause_at_s`` (set by the scenario player) it pauses at the first tick at or after
-that time, after its clock and before its state, so that commands sent while paused
-act from exactly that tick.
+(``herald_sim.ros.messages``), /tf where tf2_msgs is importable, the markers at about
+10 Hz and ``/diagnostics`` once per sim second and whenever the state changes.  Stamps
+are the scenario's sim-time origin (``time_origin``, else 0) plus the time from the
+start.  Once the run is over (capsize or the scenario's end time) sim time stops:
+nothing more is published until a reset or a new scenario.  A new run that starts
+paused (start-up with ``start_paused``, a reset or a reload while paused) publishes its
+diagnostics at t = 0 at once.  Whenever no diagnostics went out for
+``DIAGNOSTICS_REPEAT_S`` of wall time (paused, after the end, or slow), the last one is
+published again unchanged, so that monitors see the node alive.  With ``pause_at_s``
+(set by the scenario player) it pauses at the first tick at or after that time, after
+its clock and before its state, so that commands sent while paused act from exactly
+that tick.
 
-With ``real_time_factor`` > 0 a wall-clock timer drives the ticks (its lateness is
-measured); with 0 the node runs ticks back to back in batches of about a millisecond,
-spinning the executor between batches so that services and commands are served.
-It never runs more than ``PACING_WINDOW_TICKS`` ticks ahead of the sim time reported
-on recorder/progress by a recorder (a tick that would is skipped or waits): DDS
-drops samples when a receiver falls behind and cannot resend them once the history
-has moved on, so the recorder sets the pace and the real-time factor is what the
-whole chain sustains.
+With ``real_time_factor`` > 0 a wall-clock timer drives the ticks: each tick has its
+wall time on a schedule anchored at the last start, resumption or change of pace, and
+every tick due is run (late ones are counted as missed), so that sim time keeps up
+with the wall clock; with 0 the node runs ticks back to back in batches of about a
+millisecond, spinning the executor between batches so that services and commands are
+served.  It never runs more than ``PACING_WINDOW_TICKS`` ticks ahead of the sim time
+reported on recorder/progress by a recorder (a tick that would waits, unless the
+recorder has reported nothing for ``PACING_STALL_S``): DDS drops
+samples when a receiver falls behind and cannot resend them once the history has moved
+on, so the recorder sets the pace and the real-time factor is what the whole chain
+sustains.  Commands are checked in constant time; bad ones are counted in the
+diagnostics and logged at most once per second per topic.
 """
 
 from dataclasses import dataclass, fields, replace
@@ -30,19 +39,21 @@ import json
 import math
 from pathlib import Path
 import time
-from typing import Any, Dict, Optional
+from typing import Any, Dict, List, Optional
 
 from diagnostic_msgs.msg import DiagnosticArray
 from herald_sim.config import load_scenario
+from herald_sim.config.errors import excerpt
 from herald_sim.model.integrators import INTEGRATORS
 from herald_sim.model.simulation import Sample, Simulator
 from herald_sim.ros.frames import model_rudder_from_ros
 from herald_sim.ros.interface import (
-    CLOCK_TOPIC, COMMAND_QOS, MARKERS_TOPIC, PROGRESS_TOPIC, RUDDER_CMD_TOPIC, STATE_TOPICS,
-    STATUS_TOPIC, STREAM_QOS, THROTTLE_CMD_TOPIC)
-from herald_sim.ros.messages import SimMessages
+    CLOCK_TOPIC, COMMAND_QOS, DIAGNOSTICS_QOS, LIVE_TF, MARKERS_TOPIC, PACING_WINDOW_TICKS,
+    PROGRESS_TOPIC, RUDDER_CMD_TOPIC, STATE_TOPICS, STATUS_TOPIC, STREAM_QOS, TF_QOS,
+    TF_TOPIC, THROTTLE_CMD_TOPIC)
+from herald_sim.ros.messages import RunCounters, SimMessages
 from herald_sim.ros.node_main import (
-    declare_parameters, parameter_error, rejected, run_node, StopRequest)
+    declare_parameters, NodeHelp, parameter_error, rejected, run_node, StopRequest)
 from herald_sim.ros.qos import rclpy_qos
 from herald_sim.runtime.loop import ENDED, GATE, RunLoop, Sink
 from herald_sim.runtime.timeline import NANOSECONDS, to_ns
@@ -53,6 +64,7 @@ from rcl_interfaces.msg import (
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.qos_overriding_options import QoSOverridingOptions
 from rclpy.timer import Timer
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
@@ -67,57 +79,83 @@ STATE_TYPES = {'nav_msgs/msg/Odometry': Odometry, 'sensor_msgs/msg/Imu': Imu,
 FREE_RUN_BATCH_S = 0.001
 """Wall time of ticks run back to back between two turns of the executor."""
 IDLE_SPIN_S = 0.1
-PACING_WINDOW_TICKS = 50
-"""Lead allowed over the recorders' progress: 50 ticks of about 10 messages stay within
-Fast DDS's shared-memory port queue (512) and far below the history depth."""
 PACING_WAIT_S = 0.001
+PACING_STALL_S = 1.0
+"""A recorder silent this long while the simulator waits for it no longer holds it."""
+MIN_TIMER_PERIOD_S = 0.001
+"""The wall-clock timer fires at most this often; faster paces run several ticks a call."""
+CATCH_UP_BATCH_S = 0.02
+"""Most wall time one timer call spends running late ticks before serving the executor."""
+EARLY_FRACTION = 0.1
+"""A tick may run this fraction of a tick period before its wall time (clock jitter)."""
+DIAGNOSTICS_REPEAT_S = 0.5
+"""The last diagnostics are published again after this long without any (wall time)."""
+DIAGNOSTICS_CHECK_S = 0.25
 LATENESS_SAMPLES = 1 << 16
 WARN_PERIOD_S = 1.0
-"""Repeated warnings about bad commands are logged at most once per second."""
+"""A warning about bad commands is logged at most once per second per topic."""
+MAX_NAME_CHARS = 256
+"""Longest frame id."""
+RELOADS = ' Changing it reloads the scenario: a new run from t = 0.'
 
 
-def _string(description: str, read_only: bool = False) -> ParameterDescriptor:
+def _string(description: str, read_only: bool = False, constraints: str = ''
+            ) -> ParameterDescriptor:
     return ParameterDescriptor(type=ParameterType.PARAMETER_STRING, description=description,
-                               read_only=read_only)
+                               read_only=read_only, additional_constraints=constraints)
 
 
+def _double(description: str, low: float, high: float) -> ParameterDescriptor:
+    return ParameterDescriptor(
+        type=ParameterType.PARAMETER_DOUBLE, description=description,
+        additional_constraints='an integer is taken as the same double',
+        floating_point_range=[FloatingPointRange(from_value=low, to_value=high)])
+
+
+FRAME_CONSTRAINTS = f'not empty, at most {MAX_NAME_CHARS} characters, no spaces'
 PARAMETERS = {
-    'model_file': ('', _string("model file; '' is the packaged config/herald.yaml")),
-    'scenario': ('run02', _string('scenario name (run02) or path to a scenario file')),
+    'model_file': ('', _string("model file; '' is the packaged config/herald.yaml." + RELOADS,
+                               constraints='a regular file of at most 1 MiB')),
+    'scenario': ('run02', _string('scenario name (run02) or path to a scenario file.' + RELOADS,
+                                  constraints='a name in config/scenarios or a path')),
     'overrides': ([], ParameterDescriptor(
         type=ParameterType.PARAMETER_STRING_ARRAY,
-        description='KEY=VALUE changes of the scenario, e.g. options.water_formula=box')),
-    'rate_hz': (50.0, ParameterDescriptor(
-        type=ParameterType.PARAMETER_DOUBLE, description='ticks per second of sim time',
-        floating_point_range=[FloatingPointRange(from_value=2.0, to_value=1000.0)])),
+        description='KEY=VALUE changes of the scenario, e.g. options.water_formula=box.'
+                    + RELOADS,
+        additional_constraints='at most 100 entries of at most 10000 characters')),
+    'rate_hz': (50.0, _double('ticks per second of sim time.' + RELOADS, 2.0, 1000.0)),
     'substeps': (1, ParameterDescriptor(
         type=ParameterType.PARAMETER_INTEGER,
-        description='integration steps per tick: dt = 1 / (rate_hz * substeps)',
+        description='integration steps per tick: dt = 1 / (rate_hz * substeps).' + RELOADS,
         integer_range=[IntegerRange(from_value=1, to_value=100, step=1)])),
-    'real_time_factor': (1.0, ParameterDescriptor(
-        type=ParameterType.PARAMETER_DOUBLE,
-        description='sim seconds per wall second; 0 runs free, as fast as possible',
-        floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1000.0)])),
+    'real_time_factor': (1.0, _double(
+        'sim seconds per wall second; 0 runs free, as fast as the recorder allows. '
+        'Applies live', 0.0, 1000.0)),
     'integrator': ('rk4', ParameterDescriptor(
-        type=ParameterType.PARAMETER_STRING, description='integration method',
+        type=ParameterType.PARAMETER_STRING, description='integration method.' + RELOADS,
         additional_constraints='one of ' + ', '.join(INTEGRATORS))),
-    'odom_frame': ('odom', _string('frame id of the fixed ENU frame')),
-    'base_frame': ('base_link', _string('frame id of the ship (FLU, at G)')),
-    'pause_at_s': (-1.0, ParameterDescriptor(
-        type=ParameterType.PARAMETER_DOUBLE,
-        description='pause once at the first tick at or after this time from the start of '
-                    'the run, after its clock and before its state, so that commands sent '
-                    'while paused act from exactly that tick; it then returns to -1 (never)',
-        floating_point_range=[FloatingPointRange(from_value=-1.0, to_value=1e6)])),
+    'odom_frame': ('odom', _string('frame id of the fixed ENU frame. Applies live',
+                                   constraints=FRAME_CONSTRAINTS)),
+    'footprint_frame': ('base_footprint', _string(
+        'frame id of the ship on the water plane (position and heading; REP-120). Applies '
+        'live', constraints=FRAME_CONSTRAINTS)),
+    'base_frame': ('base_link', _string('frame id of the ship (FLU, at G). Applies live',
+                                        constraints=FRAME_CONSTRAINTS)),
+    'pause_at_s': (-1.0, _double(
+        'pause once at the first tick at or after this time from the start of the run, '
+        'after its clock and before its state, so that commands sent while paused act from '
+        'exactly that tick; it then returns to -1 (never). Applies live', -1.0, 1e6)),
     'start_paused': (False, ParameterDescriptor(
         type=ParameterType.PARAMETER_BOOL, read_only=True,
-        description='start paused (publish nothing until pause is called with false)')),
+        description='start paused: only the diagnostics at t = 0 until pause is called '
+                    'with false')),
     'stats_file': ('', _string("write tick statistics (JSON) here on exit; '' for none",
                                read_only=True)),
 }
 SIM_TIME_REASON = 'the simulator is the clock source: its use_sim_time must stay false'
 REBUILD_PARAMETERS = ('model_file', 'scenario', 'overrides', 'rate_hz', 'substeps', 'integrator')
 """Changing one of these loads the scenario again and resets the simulator to t = 0."""
+FRAME_PARAMETERS = ('odom_frame', 'footprint_frame', 'base_frame')
 
 
 @dataclass(frozen=True)
@@ -132,19 +170,22 @@ class SimSettings:
     real_time_factor: float
     integrator: str
     odom_frame: str
+    footprint_frame: str
     base_frame: str
     pause_at_s: float
 
     def check(self) -> None:
         """Raise a ConfigError naming the first setting that cannot work."""
         if self.integrator not in INTEGRATORS:
-            raise parameter_error('sim_node', 'integrator', f'{self.integrator!r}: expected '
-                                  f'one of {INTEGRATORS}')
-        for name in ('odom_frame', 'base_frame'):
-            if not getattr(self, name):
-                raise parameter_error('sim_node', name, 'must not be empty')
-        if self.odom_frame == self.base_frame:
-            raise parameter_error('sim_node', 'base_frame', 'must differ from odom_frame')
+            raise parameter_error('sim_node', 'integrator', f'{excerpt(self.integrator)}: '
+                                  f'expected one of {", ".join(INTEGRATORS)}')
+        frames = [getattr(self, name) for name in FRAME_PARAMETERS]
+        for name, frame in zip(FRAME_PARAMETERS, frames):
+            if not frame or len(frame) > MAX_NAME_CHARS or any(c.isspace() for c in frame):
+                raise parameter_error('sim_node', name, f'expected {FRAME_CONSTRAINTS}')
+        if len(set(frames)) < len(frames):
+            raise parameter_error('sim_node', 'base_frame',
+                                  'odom_frame, footprint_frame and base_frame must differ')
 
     def build_simulator(self) -> Simulator:
         """Load and validate the scenario; return a simulator at t = 0."""
@@ -159,6 +200,34 @@ class SimSettings:
 SETTING_NAMES = tuple(f.name for f in fields(SimSettings))
 
 
+class CommandCheck:
+    """Counts and logs the bad commands of one topic, in constant time per message."""
+
+    def __init__(self, node: Node, topic: str, counters: RunCounters) -> None:
+        self.node = node
+        self.topic = topic
+        self.counters = counters
+        self._next_warning = 0.0
+        self._unlogged = 0
+
+    def bad(self, value: float, rejected: bool) -> None:
+        """Count a rejected (non-finite) or clamped command; warn at most once a second."""
+        if rejected:
+            self.counters.rejected_commands += 1
+        else:
+            self.counters.clamped_commands += 1
+        self._unlogged += 1
+        now = time.monotonic()
+        if now >= self._next_warning:
+            self._next_warning = now + WARN_PERIOD_S
+            what = 'rejected: not finite' if rejected else 'out of range: clamped'
+            self.node.get_logger().warning(
+                f'{self.topic} {value!r} {what} ({self._unlogged} bad since the last warning; '
+                f'{self.counters.rejected_commands} rejected, '
+                f'{self.counters.clamped_commands} clamped in this run)')
+            self._unlogged = 0
+
+
 class SimNode(Node, Sink):
     """The simulator node (see the module docstring): a sink of its run loop."""
 
@@ -169,29 +238,47 @@ class SimNode(Node, Sink):
             raise parameter_error('sim_node', 'use_sim_time', SIM_TIME_REASON)
         self.settings = SimSettings(**{name: self._parameter(name) for name in SETTING_NAMES})
         self.settings.check()
+        overridable = QoSOverridingOptions.with_default_policies()
         stream_qos = rclpy_qos(STREAM_QOS)
-        self._clock_publisher = self.create_publisher(Clock, CLOCK_TOPIC, stream_qos)
-        self._state_publishers = {
-            topic: self.create_publisher(STATE_TYPES[msgtype], topic, stream_qos)
-            for topic, msgtype in STATE_TOPICS.items()}
-        self._markers_publisher = self.create_publisher(MarkerArray, MARKERS_TOPIC, stream_qos)
-        self._status_publisher = self.create_publisher(DiagnosticArray, STATUS_TOPIC,
-                                                       stream_qos)
+
+        def publisher(msg_type, topic: str, qos=stream_qos):
+            return self.create_publisher(msg_type, topic, qos,
+                                         qos_overriding_options=overridable)
+
+        self._clock_publisher = publisher(Clock, CLOCK_TOPIC)
+        self._state_publishers = {topic: publisher(STATE_TYPES[msgtype], topic)
+                                  for topic, msgtype in STATE_TOPICS.items()}
+        self._tf_publisher = publisher(_tf_message_type(), TF_TOPIC, rclpy_qos(TF_QOS)) \
+            if LIVE_TF else None
+        self._markers_publisher = publisher(MarkerArray, MARKERS_TOPIC)
+        self._status_publisher = publisher(DiagnosticArray, STATUS_TOPIC,
+                                           rclpy_qos(DIAGNOSTICS_QOS))
         command_qos = rclpy_qos(COMMAND_QOS)
         self.create_subscription(Float64, RUDDER_CMD_TOPIC, self._on_rudder_command,
-                                 command_qos)
+                                 command_qos, qos_overriding_options=overridable)
         self.create_subscription(Float64, THROTTLE_CMD_TOPIC, self._on_throttle_command,
-                                 command_qos)
+                                 command_qos, qos_overriding_options=overridable)
         self._progress = self.create_subscription(Clock, PROGRESS_TOPIC, self._on_progress,
                                                   command_qos)
         self.create_service(Trigger, 'reset', self._on_reset)
         self.create_service(SetBool, 'pause', self._on_pause)
         self.paused = self.get_parameter('start_paused').value
         self._timer: Optional[Timer] = None
-        self._written_ticks = -1
         self._lateness_ns = np.zeros(LATENESS_SAMPLES)
+        self._last_status: Optional[DiagnosticArray] = None
+        self._last_status_ns = 0
+        self.repeats = 0
+        """Diagnostics published again unchanged (not counted as published)."""
+        self.runs = 0
+        self._written_ticks = -1
+        """The newest tick a recorder reported written in this run (-1: none)."""
+        self._progress_ns = 0
+        """When the last progress report of this run came (monotonic ns)."""
+        self._waiting_since_ns = 0
+        """Since when the simulator waits for a recorder (0: not waiting)."""
         self._start_run(self.settings.build_simulator())
-        self._configure_loop()
+        self._configure_pace()
+        self.create_timer(DIAGNOSTICS_CHECK_S, self._repeat_status)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.get_logger().info(
             f'scenario {self.sim.scenario.name}, {self.settings.rate_hz:g} Hz x '
@@ -204,35 +291,42 @@ class SimNode(Node, Sink):
 
     # ---------------------------------------------------------------- parameters
 
-    def _on_set_parameters(self, parameters) -> SetParametersResult:
-        """Validate a change as a whole; apply all of it or nothing."""
+    def _on_set_parameters(self, parameters: List[Parameter]) -> SetParametersResult:
+        """Validate a change as a whole; apply all of it or nothing; never raise."""
+        try:
+            return self._apply(parameters)
+        except Exception as error:  # noqa: B902 - nothing a caller sends may kill the node
+            self.get_logger().error(f'parameter change failed: {type(error).__name__}')
+            return rejected(f'the change failed ({type(error).__name__}); nothing changed')
+
+    def _apply(self, parameters: List[Parameter]) -> SetParametersResult:
         if any(p.name == 'use_sim_time' and p.value for p in parameters):
             return rejected(SIM_TIME_REASON)
         changes: Dict[str, Any] = {p.name: tuple(p.value) if p.name == 'overrides' else p.value
                                    for p in parameters if p.name in SETTING_NAMES}
         settings = replace(self.settings, **changes)
+        reloads = [name for name in REBUILD_PARAMETERS if name in changes]
         try:
             settings.check()
-            sim = (settings.build_simulator()
-                   if any(name in changes for name in REBUILD_PARAMETERS) else None)
+            sim = settings.build_simulator() if reloads else None
         except ValueError as error:
             self.get_logger().warning(f'parameter change rejected: {error}')
             return rejected(str(error))
-        loop_changed = (settings.rate_hz, settings.real_time_factor) != (
+        pace_changed = (settings.rate_hz, settings.real_time_factor) != (
             self.settings.rate_hz, self.settings.real_time_factor)
-        frames_changed = (settings.odom_frame, settings.base_frame) != (
-            self.settings.odom_frame, self.settings.base_frame)
+        frames_changed = any(getattr(settings, name) != getattr(self.settings, name)
+                             for name in FRAME_PARAMETERS)
         self.settings = settings
         if sim is not None:
             self._start_run(sim)
-            self.get_logger().info(f'scenario {sim.scenario.name} loaded, t = 0')
+            self.get_logger().info(f'{", ".join(reloads)} changed: scenario '
+                                   f'{sim.scenario.name} reloaded, run {self.runs} from t = 0')
         elif frames_changed:
-            self.messages = SimMessages(self.sim.scenario, settings.odom_frame,
-                                        settings.base_frame)
+            self.messages = self._messages()
         if 'pause_at_s' in changes:
             self.loop.gate_ns = to_ns(settings.pause_at_s) if settings.pause_at_s >= 0 else None
-        if loop_changed:
-            self._configure_loop()
+        if pace_changed:
+            self._configure_pace()
         return SetParametersResult(successful=True)
 
     # ---------------------------------------------------------------- services, commands
@@ -241,7 +335,8 @@ class SimNode(Node, Sink):
         self.sim.reset()
         self._start_run(self.sim)
         response.success = True
-        response.message = f'{self.sim.scenario.name} reset to t = 0'
+        response.message = f'{self.sim.scenario.name} reset: run {self.runs} from t = 0'
+        self.get_logger().info(response.message)
         return response
 
     def _on_pause(self, request, response):
@@ -255,62 +350,73 @@ class SimNode(Node, Sink):
                             f't = {self.loop.time_ns / NANOSECONDS:.3f} s')
         return response
 
-    # The two handlers stay separate: rclpy throttles a warning per call site, so a
-    # shared helper would let bad rudder commands hide bad throttle commands.
     def _on_rudder_command(self, msg: Float64) -> None:
         rudder = msg.data
         if not math.isfinite(rudder):
-            self.get_logger().warning(f'rudder_cmd {rudder!r} rejected: not finite',
-                                      throttle_duration_sec=WARN_PERIOD_S)
+            self._rudder_check.bad(rudder, rejected=True)
             return
-        limit = self.sim.scenario.config.rudder.max_angle_rad
-        if abs(rudder) > limit:
-            self.get_logger().warning(
-                f'rudder_cmd {math.degrees(rudder):g} deg beyond the rudder limit '
-                f'{math.degrees(limit):.0f} deg: saturated', throttle_duration_sec=WARN_PERIOD_S)
-            rudder = math.copysign(limit, rudder)
+        if abs(rudder) > self._rudder_limit_rad:
+            self._rudder_check.bad(rudder, rejected=False)
+            rudder = math.copysign(self._rudder_limit_rad, rudder)
         self.sim.set_rudder_command(model_rudder_from_ros(rudder))
 
     def _on_throttle_command(self, msg: Float64) -> None:
         throttle = msg.data
         if not math.isfinite(throttle):
-            self.get_logger().warning(f'throttle_cmd {throttle!r} rejected: not finite',
-                                      throttle_duration_sec=WARN_PERIOD_S)
+            self._throttle_check.bad(throttle, rejected=True)
             return
         if abs(throttle) > 1.0:
-            self.get_logger().warning(f'throttle_cmd {throttle:g} clamped to [-1, 1]',
-                                      throttle_duration_sec=WARN_PERIOD_S)
+            self._throttle_check.bad(throttle, rejected=False)
             throttle = math.copysign(1.0, throttle)
         self.sim.set_throttle(throttle)
 
     def _on_progress(self, msg: Clock) -> None:
         written_ns = msg.clock.sec * NANOSECONDS + msg.clock.nanosec - self.loop.origin_ns
-        if written_ns <= self.loop.time_ns:  # not from before a reset
+        if 0 <= written_ns <= self.loop.time_ns:  # not from before a reset
             self._written_ticks = max(self._written_ticks,
                                       round(written_ns * self.settings.rate_hz / NANOSECONDS))
+            self._progress_ns = time.monotonic_ns()
 
     # ---------------------------------------------------------------- the run
 
+    def _messages(self) -> SimMessages:
+        return SimMessages(self.sim.scenario, self.settings.odom_frame,
+                           self.settings.base_frame, self.settings.footprint_frame)
+
     def _start_run(self, sim: Simulator) -> None:
-        """Start a run of ``sim`` from its t = 0 (at start-up, after a reset or a reload)."""
+        """
+        Start a run of ``sim`` from its t = 0 (at start-up, after a reset or a reload).
+
+        The run counter goes up; paused, the run's diagnostics at t = 0 go out at once.
+        """
         self.sim = sim
-        self.messages = SimMessages(sim.scenario, self.settings.odom_frame,
-                                    self.settings.base_frame)
+        self.runs += 1
+        self.counters = RunCounters(run=self.runs, missed_ticks=0)
+        self._rudder_check = CommandCheck(self, RUDDER_CMD_TOPIC, self.counters)
+        self._throttle_check = CommandCheck(self, THROTTLE_CMD_TOPIC, self.counters)
+        self._rudder_limit_rad = sim.scenario.config.rudder.max_angle_rad
+        self.messages = self._messages()
         self.loop = RunLoop(sim, self.settings.rate_hz, self.settings.substeps, [self])
         if self.settings.pause_at_s >= 0:
             self.loop.gate_ns = to_ns(self.settings.pause_at_s)
         self.published = dict.fromkeys(self._topic_names(), 0)
         """Messages published on each topic in this run (resolved names)."""
         now_ns = time.monotonic_ns()
-        self._rtf_reference = (0, now_ns)
+        self._rtf_reference = (self.loop.stamp_ns, now_ns)
         self._running_since_ns = now_ns
         self._running_ns = 0
         self._busy_ns = 0
-        self._timer_ticks = 0
+        self._timed_ticks = 0
+        self._late_ticks = 0
         self._written_ticks = -1
+        self._progress_ns = self._waiting_since_ns = 0
+        self._anchor()
+        if self.paused:
+            self.loop.report_status(paused=True)
 
     def _topic_names(self):
         publishers = [self._clock_publisher, *self._state_publishers.values(),
+                      *([self._tf_publisher] if self._tf_publisher else []),
                       self._markers_publisher, self._status_publisher]
         return [publisher.topic_name for publisher in publishers]
 
@@ -343,11 +449,14 @@ class SimNode(Node, Sink):
         self.published[self._clock_publisher.topic_name] += 1
 
     def state(self, stamp_ns: int, sample: Sample) -> None:
-        """Publish the state messages of a tick."""
+        """Publish the state messages of a tick (and its /tf where tf2_msgs exists)."""
         for topic, msg in self.messages.fill_state(sample).items():
             publisher = self._state_publishers[topic]
             publisher.publish(msg)
             self.published[publisher.topic_name] += 1
+        if self._tf_publisher is not None:
+            self._tf_publisher.publish(self.messages.fill_tf())
+            self.published[self._tf_publisher.topic_name] += 1
 
     def markers(self, stamp_ns: int, sample: Sample) -> None:
         """Publish the markers."""
@@ -362,9 +471,22 @@ class SimNode(Node, Sink):
         wall_ns = now_ns - reference_wall_ns
         rtf = (stamp_ns - reference_stamp_ns) / wall_ns if wall_ns > 0 and not paused else None
         self._rtf_reference = (stamp_ns, now_ns)
-        self._status_publisher.publish(self.messages.status(
+        self.counters.missed_ticks = None if self.free_running else self._late_ticks
+        message = self.messages.status(
             stamp_ns, sample, self.published, paused=paused, error=error,
-            node_name=self.get_fully_qualified_name(), real_time_factor=rtf))
+            node_name=self.get_fully_qualified_name(), real_time_factor=rtf,
+            counters=self.counters)
+        self._status_publisher.publish(message)
+        self._last_status, self._last_status_ns = message, now_ns
+
+    def _repeat_status(self) -> None:
+        """Publish the last diagnostics again if none went out for DIAGNOSTICS_REPEAT_S."""
+        now_ns = time.monotonic_ns()
+        if (self._last_status is not None
+                and now_ns - self._last_status_ns >= DIAGNOSTICS_REPEAT_S * NANOSECONDS):
+            self._status_publisher.publish(self._last_status)
+            self._last_status_ns = now_ns
+            self.repeats += 1
 
     # ---------------------------------------------------------------- pacing
 
@@ -375,6 +497,7 @@ class SimNode(Node, Sink):
         else:
             self._running_since_ns = now_ns
             self._rtf_reference = (self.loop.stamp_ns, now_ns)
+            self._anchor()
         self.paused = paused
 
     @property
@@ -382,30 +505,75 @@ class SimNode(Node, Sink):
         """Whether ticks run back to back (real_time_factor 0)."""
         return self.settings.real_time_factor == 0.0
 
-    def _configure_loop(self) -> None:
-        """Create the wall-clock timer of the current rate, or none when free-running."""
+    def _configure_pace(self) -> None:
+        """Create the wall-clock timer of the current pace, or none when free-running."""
         if self._timer is not None:
             self.destroy_timer(self._timer)
             self._timer = None
         if not self.free_running:
-            self._timer_period_ns = round(
-                NANOSECONDS / (self.settings.rate_hz * self.settings.real_time_factor))
-            self._timer = self.create_timer(self._timer_period_ns / NANOSECONDS, self._on_timer)
+            self._tick_period_ns = NANOSECONDS / (self.settings.rate_hz
+                                                  * self.settings.real_time_factor)
+            self._timer = self.create_timer(
+                max(self._tick_period_ns / NANOSECONDS, MIN_TIMER_PERIOD_S), self._on_timer)
+        self._anchor()
+
+    def _anchor(self) -> None:
+        """Put the next tick one tick period from now on the wall-clock schedule."""
+        self._anchor_tick = self.loop.next_tick
+        self._anchor_ns = time.monotonic_ns()
+        if self._timer is not None:
+            self._timer.reset()
 
     def _on_timer(self) -> None:
-        if not self.running or not self.recorders_keep_up() or self._timer is None:
+        """Run every tick whose wall time has come (a paced recorder holds them back)."""
+        if not self.running:
             return
-        lateness_ns = self._timer_period_ns - self._timer.time_until_next_call()
-        self._lateness_ns[self._timer_ticks % LATENESS_SAMPLES] = lateness_ns
-        self._timer_ticks += 1
-        start = time.monotonic_ns()
-        self.tick()
-        self._busy_ns += time.monotonic_ns() - start
+        if not self.recorders_keep_up():
+            self._anchor()  # the recorder sets the pace: no burst once it has caught up
+            return
+        period_ns = self._tick_period_ns
+        late_ns = max(period_ns, MIN_TIMER_PERIOD_S * NANOSECONDS)
+        start_ns = time.monotonic_ns()
+        now_ns = start_ns
+        while self.running and self.recorders_keep_up():
+            due_ns = self._anchor_ns + (self.loop.next_tick - self._anchor_tick + 1) * period_ns
+            lateness_ns = now_ns - due_ns
+            if lateness_ns < -EARLY_FRACTION * period_ns:
+                break
+            self._lateness_ns[self._timed_ticks % LATENESS_SAMPLES] = lateness_ns
+            self._timed_ticks += 1
+            self._late_ticks += lateness_ns > late_ns
+            self.tick()
+            now_ns = time.monotonic_ns()
+            if now_ns - start_ns > CATCH_UP_BATCH_S * NANOSECONDS:
+                break
+        self._busy_ns += now_ns - start_ns
 
     def recorders_keep_up(self) -> bool:
-        """Whether a tick may go now: no recorder, or it is close enough behind."""
-        return (self._progress.get_publisher_count() == 0
-                or self.loop.tick - self._written_ticks <= PACING_WINDOW_TICKS)
+        """
+        Whether a tick may go now: no recorder, or it is close enough behind.
+
+        A recorder that reports nothing for ``PACING_STALL_S`` while the simulator waits
+        for it (one that joined a run under way and receives no tick yet, or one that
+        stopped taking) is let go by one more window, with a warning: the simulator
+        never waits for ever.
+        """
+        if (self._progress.get_publisher_count() == 0
+                or self.loop.tick - self._written_ticks <= PACING_WINDOW_TICKS):
+            self._waiting_since_ns = 0
+            return True
+        now_ns = time.monotonic_ns()
+        if not self._waiting_since_ns:
+            self._waiting_since_ns = now_ns
+        elif now_ns - max(self._waiting_since_ns, self._progress_ns) > \
+                PACING_STALL_S * NANOSECONDS:
+            self.get_logger().warning(
+                f'no progress from the recorder for {PACING_STALL_S:g} s: going on '
+                '(it records from here)', throttle_duration_sec=WARN_PERIOD_S)
+            self._written_ticks = self.loop.tick - 1
+            self._waiting_since_ns = 0
+            return True
+        return False
 
     def run_free(self) -> None:
         """Run ticks back to back for about FREE_RUN_BATCH_S of wall time, paced."""
@@ -418,24 +586,30 @@ class SimNode(Node, Sink):
     # ---------------------------------------------------------------- statistics
 
     def statistics(self) -> dict:
-        """Return the statistics since the last reset: counts, real-time factor, lateness."""
+        """Return the statistics of this run: counts, real-time factor, lateness, misses."""
         running_ns = self._running_ns
         if not self.paused:
             running_ns += time.monotonic_ns() - self._running_since_ns
         sim_time_s = self.loop.time_ns / NANOSECONDS
         running_s = running_ns / NANOSECONDS
         stats = {
-            'scenario': self.sim.scenario.name, 'rate_hz': self.settings.rate_hz,
+            'scenario': self.sim.scenario.name, 'run': self.runs,
+            'rate_hz': self.settings.rate_hz,
             'real_time_factor_setting': self.settings.real_time_factor,
-            'ticks': self.loop.tick, 'sim_time_s': sim_time_s, 'running_wall_s': running_s,
+            'ticks': self.loop.next_tick, 'sim_time_s': sim_time_s,
+            'running_wall_s': running_s,
             'real_time_factor': sim_time_s / running_s if running_s > 0 else None,
             'tick_work_wall_s': self._busy_ns / NANOSECONDS,
+            'missed_ticks': None if self.free_running else self._late_ticks,
+            'rejected_commands': self.counters.rejected_commands,
+            'clamped_commands': self.counters.clamped_commands,
+            'diagnostics_repeats': self.repeats,
             'process_cpu_s': time.process_time(), 'published': dict(self.published),
         }
-        samples = min(self._timer_ticks, LATENESS_SAMPLES)
+        samples = min(self._timed_ticks, LATENESS_SAMPLES)
         if samples:
             lateness_ms = self._lateness_ns[:samples] / 1e6
-            stats['timer_lateness_ms'] = {
+            stats['tick_lateness_ms'] = {
                 'samples': samples, 'p50': float(np.percentile(lateness_ms, 50)),
                 'p99': float(np.percentile(lateness_ms, 99)), 'max': float(lateness_ms.max())}
         return stats
@@ -447,18 +621,34 @@ class SimNode(Node, Sink):
             + ', '.join(f'{topic} {count}' for topic, count in self.published.items()))
 
 
+def _tf_message_type():
+    from tf2_msgs.msg import TFMessage  # a ROS 2 install only (LIVE_TF)
+
+    return TFMessage
+
+
 def spin(node: SimNode, stop: StopRequest) -> None:
-    """Serve the node until a stop is requested, running free when so configured."""
+    """
+    Serve the node until a stop is requested, running free when so configured.
+
+    An exception in a callback is logged and the node carries on: no call a remote
+    caller makes may end the simulator.
+    """
     executor = EventsExecutor()
     executor.add_node(node)
     try:
         while not stop:
-            if node.free_running and node.running:
-                executor.spin_once(
-                    timeout_sec=0.0 if node.recorders_keep_up() else PACING_WAIT_S)
-                node.run_free()
-            else:
-                executor.spin_once(timeout_sec=IDLE_SPIN_S)
+            try:
+                if node.free_running and node.running:
+                    executor.spin_once(
+                        timeout_sec=0.0 if node.recorders_keep_up() else PACING_WAIT_S)
+                    node.run_free()
+                else:
+                    executor.spin_once(timeout_sec=IDLE_SPIN_S)
+            except Exception as error:  # noqa: B902 - logged; the node goes on
+                node.get_logger().error(f'a callback failed and was skipped: '
+                                        f'{type(error).__name__}: {str(error)[:200]}',
+                                        throttle_duration_sec=WARN_PERIOD_S)
     finally:
         executor.shutdown()
 
@@ -476,9 +666,29 @@ def _run(stop: StopRequest) -> int:
     return 0
 
 
+HELP = NodeHelp(
+    usage='sim_node [--help] [--ros-args -p NAME:=VALUE ...]',
+    summary='The Herald of Free Enterprise simulator and the sim-time clock (/clock).',
+    parameters=PARAMETERS,
+    publishes=[(CLOCK_TOPIC, 'rosgraph_msgs/msg/Clock', 'reliable, volatile'),
+               *((t, m, f'reliable, volatile, depth {STREAM_QOS.depth}')
+                 for t, m in STATE_TOPICS.items()),
+               (TF_TOPIC, 'tf2_msgs/msg/TFMessage', 'where tf2_msgs is installed'),
+               (MARKERS_TOPIC, 'visualization_msgs/msg/MarkerArray', 'reliable, volatile'),
+               (STATUS_TOPIC, 'diagnostic_msgs/msg/DiagnosticArray',
+                'reliable, transient local, depth 1')],
+    subscribes=[(RUDDER_CMD_TOPIC, 'std_msgs/msg/Float64', 'rad, > 0 port helm'),
+                (THROTTLE_CMD_TOPIC, 'std_msgs/msg/Float64', '-1 to 1'),
+                (PROGRESS_TOPIC, 'rosgraph_msgs/msg/Clock', 'a recorder paces the ticks')],
+    services=[('reset', 'std_srvs/srv/Trigger', 'the run again from t = 0 (a new run)'),
+              ('pause', 'std_srvs/srv/SetBool', 'true pauses, false resumes')],
+    notes=['QoS of every publisher and of the command subscriptions can be overridden:',
+           '  -p qos_overrides./clock.publisher.depth:=200 (history, depth, reliability).'])
+
+
 def main(args: Optional[list] = None) -> int:
     """Run the simulator node until SIGINT or SIGTERM."""
-    return run_node('sim_node', _run, args)
+    return run_node('sim_node', _run, args, HELP)
 
 
 if __name__ == '__main__':

@@ -20,6 +20,8 @@ TOLERANCE_NS = round(TIME_TOLERANCE_S * NANOSECONDS)
 START_EVENT_PREFIX = 'start '
 END_EVENT = 'end'
 """The player's last event: the run is over and every command was sent."""
+ERROR_EVENT_PREFIX = 'simulator error: '
+"""Starts the event announcing that the simulator stopped on an error."""
 
 
 def to_ns(time_s: float) -> int:
@@ -81,4 +83,4 @@ def outcome_event(capsized: bool, time_s: float) -> str:
 
 def error_event(error: str) -> str:
     """Return the text announcing that the simulator stopped on an error."""
-    return f'simulator error: {error}'
+    return ERROR_EVENT_PREFIX + error
