@@ -161,6 +161,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help='MCAP chunk compression')
     replay.add_argument('--timeout', type=float, default=None,
                         help='wall-clock limit of the run in s (default: scenario end + 120)')
+    replay.add_argument('--isolated', action='store_true',
+                        help='run the nodes in a private ROS domain on this host (it is '
+                             'named); default: your ROS_DOMAIN_ID and discovery range')
     _add_scenario_arguments(replay)
     return parser
 
@@ -247,7 +250,7 @@ def _command_replay(args: argparse.Namespace) -> int:
     replay = _module('herald_sim.bags.replay', 'herald-sim replay')
     return replay.replay(args.scenario, args.bag, args.realtime, args.set, args.rate_hz,
                          args.substeps, args.model_file, args.compression,
-                         timeout_s=args.timeout)
+                         timeout_s=args.timeout, isolated=args.isolated)
 
 
 COMMANDS = {'run': _command_run, 'runs': _command_runs, 'report': _command_report,

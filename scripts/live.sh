@@ -6,24 +6,26 @@
 #
 #   SCENARIO      scenario name or file (default accident1987)
 #   --record DIR  also run the recorder into the new bag DIR (closed when the run ends)
-#   --rtf X       real-time factor of sim_node (default 1.0 = wall clock)
+#   --rtf X       real-time factor of sim_node (default 1.0 = wall clock; 20 or 20.0)
 #   --rate-hz HZ  ticks per sim second (default 50.0)
 #
-# sim_node starts paused; scenario_player configures it, plays the timeline and pauses
-# it when the run is over (capsize or end time).  sim_node keeps running, paused, until
-# Ctrl-C, which stops every node started here (the recorder closes its bag first).
+# sim_node starts paused with the scenario; scenario_player plays that run (the recorder,
+# if any, records it from t = 0) and the run stops at its end (capsize or end time).
+# sim_node stays up, its sim time stopped and its diagnostics repeated, until Ctrl-C,
+# which stops every node started here (the recorder closes its bag first).
 #
 # Unlike 'herald-sim replay' this uses your ROS_DOMAIN_ID (default 0), so tools in the
 # same domain see the nodes.  ROS_AUTOMATIC_DISCOVERY_RANGE defaults to LOCALHOST
 # (scripts/env.sh); export SUBNET before running to reach other machines.  Then, e.g.
 # from a ROS 2 Jazzy shell:
 #   ros2 topic echo /heel                       # rad, REP-103 roll, > 0 starboard down
-#   ros2 topic echo /status                     # state, sim time, counts per topic
-#   ros2 service call /reset std_srvs/srv/Trigger
+#   ros2 topic echo /diagnostics                # state, sim time, counts per topic
+#   ros2 service call /reset std_srvs/srv/Trigger                   # a new run from t = 0
 #   ros2 service call /pause std_srvs/srv/SetBool "{data: false}"   # resume
 #   ros2 topic pub --once /rudder_cmd std_msgs/msg/Float64 "{data: 0.61}"  # 35 deg port
 #   ros2 param set /sim_node scenario run04     # load another scenario (resets to t = 0)
-# Foxglove: odom/imu are in the odom (ENU) and base_link (FLU) frames; /clock is sim time.
+# Foxglove: odom/imu are in the odom (ENU) and base_link (FLU) frames; /clock is sim time
+# (accident1987: from 18:24:00 GMT on 6 March 1987).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 bash "$ROOT/scripts/setup.sh"
@@ -58,7 +60,7 @@ stop_nodes() {
 }
 trap stop_nodes INT TERM EXIT
 
-"$PY" -m herald_sim.ros.sim_node --ros-args -p start_paused:=true \
+"$PY" -m herald_sim.ros.sim_node --ros-args -p start_paused:=true -p "scenario:=$scenario" \
     -p "real_time_factor:=$rtf" -p "rate_hz:=$rate_hz" &
 pids+=($!)
 wait_for_recorder=false
@@ -69,7 +71,7 @@ if [ -n "$record" ]; then
 fi
 if "$PY" -m herald_sim.ros.scenario_player --ros-args -p "scenario:=$scenario" \
         -p "wait_for_recorder:=$wait_for_recorder"; then
-    echo "live.sh: $scenario is over; sim_node is still running (paused). Ctrl-C to stop." >&2
+    echo "live.sh: $scenario is over; sim_node is still up (sim time stopped). Ctrl-C to stop." >&2
 else
     echo "live.sh: scenario_player failed; Ctrl-C to stop the nodes." >&2
 fi

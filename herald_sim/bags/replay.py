@@ -1,10 +1,14 @@
 """
 ``herald-sim replay SCENARIO --bag DIR [--realtime]``: a scenario through the ROS 2 nodes.
 
-It starts ``sim_node`` (paused), ``recorder`` and ``scenario_player`` as child
-processes (``python -m herald_sim.ros.<node>``) in a private ROS domain on this host,
-free-running unless ``--realtime``.  The player waits for the recorder, plays the
-scenario and ends it; the recorder then closes the bag; the simulator is stopped last.
+It starts ``sim_node`` (paused, with the scenario), ``recorder`` and ``scenario_player``
+as child processes (``python -m herald_sim.ros.<node>``), free-running unless
+``--realtime``, in the user's ROS domain and discovery range (``ROS_DOMAIN_ID``,
+``ROS_AUTOMATIC_DISCOVERY_RANGE``: tools such as ``ros2 topic echo`` or a Foxglove
+bridge see the nodes), or with ``--isolated`` in a private domain on this host, which
+it names.  The player takes the simulator's fresh run, waits for the recorder, plays
+the scenario and ends it; the recorder then closes the bag; the simulator is stopped
+last.
 Every child is stopped (SIGINT, then SIGKILL after a timeout) and reaped, also on
 errors and Ctrl-C.  The bag is then read back (``herald_sim.bags.reader``) and its
 figure drawn as ``DIR/figure.png``.
@@ -36,18 +40,24 @@ PLAYER_MARGIN_S = 120.0
 EXIT_OK, EXIT_FAILURE, EXIT_BAD_CONFIGURATION = 0, 1, 2
 
 
-def ros_environment(domain_id: Optional[int] = None) -> Dict[str, str]:
+def user_environment() -> Dict[str, str]:
     """
-    Return this process's environment for the nodes, in a private domain on this host.
+    Return this process's environment for the nodes, unchanged: the user's ROS domain.
 
-    The rest is passed through unchanged: the ROS wheels' start-up guard needs the
-    LD_LIBRARY_PATH it comes with.
+    Passed through whole: the ROS wheels' start-up guard needs the LD_LIBRARY_PATH it
+    comes with.  Only AMENT_PREFIX_PATH is set if missing (the venv is an ament prefix).
     """
     env = dict(os.environ)
+    env.setdefault('AMENT_PREFIX_PATH', sys.prefix)
+    return env
+
+
+def ros_environment(domain_id: Optional[int] = None) -> Dict[str, str]:
+    """Return the environment for the nodes in a private domain on this host (random if None)."""
+    env = user_environment()
     env['ROS_DOMAIN_ID'] = str(random.choice(REPLAY_DOMAIN_IDS) if domain_id is None
                                else domain_id)
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    env.setdefault('AMENT_PREFIX_PATH', sys.prefix)
     return env
 
 
@@ -135,8 +145,13 @@ def _wait_for_player(nodes: NodeProcesses, timeout_s: float) -> str:
 def replay(scenario: str, bag: Path, realtime: bool = False, overrides: Sequence[str] = (),
            rate_hz: float = 50.0, substeps: int = 1, model_file: Optional[Path] = None,
            compression: str = 'none', domain_id: Optional[int] = None,
-           timeout_s: Optional[float] = None) -> int:
-    """Replay ``scenario`` through the nodes into ``bag`` and draw its figure; exit code."""
+           timeout_s: Optional[float] = None, isolated: bool = False) -> int:
+    """
+    Replay ``scenario`` through the nodes into ``bag`` and draw its figure; exit code.
+
+    The nodes run in the user's ROS domain, unless ``isolated`` (a private one, named
+    on stderr) or ``domain_id`` is given (that one, on this host).
+    """
     bag = Path(bag)
     if bag.exists():
         return _fail(f'{bag} exists already; choose a new --bag directory',
@@ -150,7 +165,13 @@ def replay(scenario: str, bag: Path, realtime: bool = False, overrides: Sequence
               'model_file': str(model_file) if model_file else ''}
     player_timeout_s = timeout_s or loaded.t_end_s + PLAYER_MARGIN_S
     bag.parent.mkdir(parents=True, exist_ok=True)
-    with NodeProcesses(ros_environment(domain_id)) as nodes:
+    if domain_id is not None or isolated:
+        env = ros_environment(domain_id)
+        print(f'herald-sim replay: in the private ROS_DOMAIN_ID {env["ROS_DOMAIN_ID"]} on this '
+              'host', file=sys.stderr)
+    else:
+        env = user_environment()
+    with NodeProcesses(env) as nodes:
         nodes.start('sim_node', {**common, 'rate_hz': float(rate_hz), 'substeps': int(substeps),
                                  'real_time_factor': 1.0 if realtime else 0.0,
                                  'start_paused': True})

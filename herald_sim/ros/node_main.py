@@ -130,7 +130,8 @@ class NodeHelp:
 
     def text(self) -> str:
         """Return the help text."""
-        lines = [f'usage: {self.usage}', '', self.summary, '', 'parameters (-p NAME:=VALUE):']
+        lines = [f'usage: {self.usage}', '', textwrap.fill(self.summary, 88), '',
+                 'parameters (-p NAME:=VALUE):']
         for name, (default, descriptor) in self.parameters.items():
             kind = Parameter.Type(descriptor.type).name.lower().replace('_', ' ')
             flags = ', read-only' if descriptor.read_only else ''
@@ -147,7 +148,7 @@ class NodeHelp:
             if rows:
                 lines += ['', f'{title}:'] + [f'  {a}  {b}  ({c})' for a, b, c in rows]
         if self.notes:
-            lines += [''] + list(self.notes)
+            lines += [''] + [textwrap.fill(note, 88) for note in self.notes]
         return '\n'.join(lines)
 
 

@@ -34,8 +34,8 @@ from herald_sim.ros.interface import (
     RECORDED_TOPICS, STATUS_TOPIC, StatusKey, TF_TOPIC)
 from herald_sim.ros.messages import status_values
 from herald_sim.ros.node_main import (
-    declare_parameters, DOUBLE, EXIT_FAILURE, EXIT_OK, NodeError, parameter_error, read_once,
-    run_node, StopRequest, STRING, STRINGS)
+    declare_parameters, DOUBLE, EXIT_FAILURE, EXIT_OK, NodeError, NodeHelp, parameter_error,
+    read_once, run_node, StopRequest, STRING, STRINGS)
 from herald_sim.ros.qos import rclpy_qos
 from herald_sim.runtime.timeline import END_EVENT, NANOSECONDS, START_EVENT_PREFIX
 from rclpy.duration import Duration
@@ -357,9 +357,18 @@ def _run(stop: StopRequest) -> int:
         executor.shutdown()
 
 
+HELP = NodeHelp(
+    usage='recorder [--help] --ros-args -p output:=DIR [-p NAME:=VALUE ...]',
+    summary='Record the simulator\'s topics into a rosbag2 (MCAP) bag until the player\'s '
+            "'end' event or SIGINT / SIGTERM.",
+    parameters=PARAMETERS,
+    publishes=[(PROGRESS_TOPIC, 'rosgraph_msgs/msg/Clock', 'the newest sim time written')],
+    subscribes=[('every topic of the topics parameter', 'as offered', 'keep all')])
+
+
 def main(args: Optional[list] = None) -> int:
     """Record until the scenario ends or SIGINT / SIGTERM."""
-    return run_node('recorder', _run, args)
+    return run_node('recorder', _run, args, HELP)
 
 
 if __name__ == '__main__':

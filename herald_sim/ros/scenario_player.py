@@ -347,9 +347,10 @@ HELP = NodeHelp(
                ('/rosout', 'rcl_interfaces/msg/Log', "each event, as 'event: TEXT'")],
     subscribes=[(STATUS_TOPIC, 'diagnostic_msgs/msg/DiagnosticArray', "the simulator's"),
                 (CLOCK_TOPIC, 'rosgraph_msgs/msg/Clock', 'use_sim_time is true')],
-    services=[('pause, SIM/get_parameters, SIM/set_parameters[_atomically]',
-               'services of sim_node', 'called')],
-    notes=['Exit codes: 0 the run ended, 1 a failure (no simulator, no recorder in time, '
+    notes=["It calls the simulator's services pause, SIM/get_parameters, "
+           'SIM/set_parameters and SIM/set_parameters_atomically (SIM: the sim_node '
+           'parameter).',
+           'Exit codes: 0 the run ended, 1 a failure (no simulator, no recorder in time, '
            'a simulator error), 2 a bad configuration.'])
 
 

@@ -43,7 +43,7 @@ from typing import Any, Dict, List, Optional
 
 from diagnostic_msgs.msg import DiagnosticArray
 from herald_sim.config import load_scenario
-from herald_sim.config.errors import excerpt
+from herald_sim.config.errors import clip, excerpt
 from herald_sim.model.integrators import INTEGRATORS
 from herald_sim.model.simulation import Sample, Simulator
 from herald_sim.ros.frames import model_rudder_from_ros
@@ -285,6 +285,14 @@ class SimNode(Node, Sink):
             f'{self.settings.substeps}, real-time factor {self.settings.real_time_factor:g}'
             f'{", paused" if self.paused else ""}')
 
+    def _apply_descriptor(self, parameter: Parameter, descriptor=None,
+                          check_read_only: bool = True) -> SetParametersResult:
+        """Check a value against its descriptor (rclpy); a rejection names the parameter."""
+        result = super()._apply_descriptor(parameter, descriptor, check_read_only)
+        if not result.successful and parameter.name not in result.reason:
+            result.reason = f'{parameter.name}: {result.reason}'
+        return result
+
     def _parameter(self, name: str):
         value = self.get_parameter(name).value
         return tuple(value) if isinstance(value, list) else value
@@ -310,8 +318,13 @@ class SimNode(Node, Sink):
             settings.check()
             sim = settings.build_simulator() if reloads else None
         except ValueError as error:
-            self.get_logger().warning(f'parameter change rejected: {error}')
-            return rejected(str(error))
+            reason = str(error)
+            if reloads and not any(reason.startswith(f'sim_node parameters: {name}')
+                                   for name in changes):  # a file or --set KEY error
+                reason = f'{", ".join(reloads)}: {reason}'
+            self.get_logger().warning(f'parameter change rejected: {clip(reason, 200)}',
+                                      throttle_duration_sec=WARN_PERIOD_S)
+            return rejected(reason)
         pace_changed = (settings.rate_hz, settings.real_time_factor) != (
             self.settings.rate_hz, self.settings.real_time_factor)
         frames_changed = any(getattr(settings, name) != getattr(self.settings, name)
