@@ -7,8 +7,14 @@
   <maintainer email="herald-sim@example.com">Herald sim maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <!-- Runtime: everything the nodes, the launch files and herald-sim import, by rosdep key
+       (checked against ros/rosdistro rosdep/*.yaml). rosbags has only a pip key
+       (python3-rosbags-pip): rosdep installs it with pip; or pip install rosbags==0.11.9
+       (requirements.txt). -->
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
@@ -17,21 +23,24 @@
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
-  <!-- tf2_msgs is part of every ROS 2 Jazzy install but has no PyPI wheel:
-       in the pip-only development venv the code must not need it. -->
+  <!-- tf2_msgs: sim_node publishes /tf with it where it is importable (every ROS 2 install;
+       the PyPI wheels have none, and the bag writers then derive /tf from odom). -->
   <exec_depend>tf2_msgs</exec_depend>
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
+  <exec_depend>launch_xml</exec_depend>
+  <exec_depend>ros2launch</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <!-- The bag writer/readers rosbags, mcap and mcap-ros2-support have no
-       rosdep key that we could verify; they are installed from PyPI with the
-       exact versions in requirements.txt (scripts/setup.sh). -->
+  <exec_depend>python3-rosbags-pip</exec_depend>
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>
+  <test_depend>python3-scipy</test_depend>
+  <test_depend>mcap-ros2-support</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

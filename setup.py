@@ -26,6 +26,13 @@ def config_data_files():
     return data_files
 
 
+def launch_files():
+    """Return the launch files (launch/*.launch.py, *.launch.xml) for share/<pkg>/launch/."""
+    launch_dir = os.path.join(here, 'launch')
+    return sorted(os.path.join('launch', f) for f in os.listdir(launch_dir)
+                  if f.endswith(('.launch.py', '.launch.xml')))
+
+
 setup(
     name=package_name,
     version=version,
@@ -34,6 +41,7 @@ setup(
         ('share/ament_index/resource_index/packages',
             ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/launch', launch_files()),
     ] + config_data_files(),
     install_requires=['setuptools'],
     zip_safe=True,

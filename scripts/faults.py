@@ -35,8 +35,8 @@ from typing import Dict, List
 from diagnostic_msgs.msg import DiagnosticArray
 from herald_sim.bags.replay import NodeProcesses, ros_environment
 from herald_sim.ros.messages import status_name, status_values
-import rclpy
 from rcl_interfaces.srv import SetParameters
+import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -147,7 +147,7 @@ def window(probe: Probe, seconds: float, rate_hz: float) -> dict:
     clocks = probe.clocks
     if len(clocks) < 2:
         return {'clock_rate_hz': 0.0, 'lag_ticks': None}
-    (wall0, sim0), (wall1, sim1) = clocks[0], clocks[-1]
+    (wall0, sim0), (wall1, _) = clocks[0], clocks[-1]
     lags = [((wall - wall0) - (sim - sim0)) * rate_hz for wall, sim in clocks]
     return {'clock_rate_hz': round((len(clocks) - 1) / (wall1 - wall0), 1),
             'lag_ticks': round(lags[-1], 2), 'max_lag_ticks': round(max(lags), 2),

@@ -144,3 +144,14 @@ def test_installed_cli_runs(colcon_install, tmp_path):
         [str(prefix / 'lib' / PACKAGE / 'herald-sim'), '--help'], cwd=str(tmp_path),
         env=env, capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stdout + result.stderr
+
+
+@pytest.mark.slow
+def test_launch_files_installed(colcon_install):
+    """share/herald_sim/launch holds every launch file (what 'ros2 launch' looks up)."""
+    installed = colcon_install / 'install' / PACKAGE / 'share' / PACKAGE / 'launch'
+    expected = {p.name for p in (REPO_ROOT / 'launch').glob('*.launch.*')}
+    assert expected >= {'replay.launch.py', 'sim.launch.py'}
+    assert {p.name for p in installed.iterdir()} == expected
+    for name in expected:
+        assert (installed / name).read_bytes() == (REPO_ROOT / 'launch' / name).read_bytes()

@@ -359,7 +359,7 @@ def _run(stop: StopRequest) -> int:
 
 HELP = NodeHelp(
     usage='recorder [--help] --ros-args -p output:=DIR [-p NAME:=VALUE ...]',
-    summary='Record the simulator\'s topics into a rosbag2 (MCAP) bag until the player\'s '
+    summary="Record the simulator's topics into a rosbag2 (MCAP) bag until the player's "
             "'end' event or SIGINT / SIGTERM.",
     parameters=PARAMETERS,
     publishes=[(PROGRESS_TOPIC, 'rosgraph_msgs/msg/Clock', 'the newest sim time written')],
