@@ -1,6 +1,8 @@
 """
-The nodes as ROS users meet them, in real processes: QoS, diagnostics, the end of a run,
---help, integer parameters, hostile parameters and command floods.
+The nodes as ROS users meet them, in real processes.
+
+QoS, diagnostics, the end of a run, --help, integer parameters, hostile parameters and
+command floods.
 """
 
 import copy

@@ -81,8 +81,8 @@ recorder logs nothing until it has found every topic, the player's events includ
 
 
 @pytest.mark.parametrize('sequence', SEQUENCES, ids=['readme-order', 'paused-sim-order'])
-def test_the_readme_sequence_gives_a_bag_of_the_players_scenario_alone(sequence, domain_id,
-                                                                        tmp_path):
+def test_the_readme_sequence_gives_a_bag_of_the_players_scenario_alone(
+        sequence, domain_id, tmp_path):
     env = ros_environment(domain_id)
     bag = tmp_path / 'bag'
     processes = {}
