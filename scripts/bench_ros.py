@@ -5,9 +5,8 @@ Benchmark the ROS nodes; print one JSON object.
     .venv/bin/python scripts/bench_ros.py [--seconds 20]
 
 wall_clock: sim_node at rate_hz 100, real_time_factor 1, with the recorder attached,
-    on run04 (no capsize).  Tick jitter is the lateness of each timer tick against its
-    schedule, measured inside sim_node (rcl timer's own next-call time, written to its
-    stats_file); CPU is the sim_node process's user + system time from /proc/<pid>/stat
+    on run04 (no capsize).  Tick jitter is the lateness of each tick against its wall
+    time on sim_node's schedule, measured inside sim_node (written to its stats_file); CPU is the sim_node process's user + system time from /proc/<pid>/stat
     over the measuring window, as a share of one core.
 free_running: replay-style run of run04 through sim_node (real_time_factor 0),
     recorder and scenario_player.  real_time_factor is sim time over the wall time the
@@ -16,7 +15,11 @@ free_running: replay-style run of run04 through sim_node (real_time_factor 0),
     (both from their log stamps); drops are the messages published (the simulator's
     counts) minus those in the bag; cpu_s is each process's CPU time (start-up included).
 free_running_without_recorder: the simulator alone with the player, unpaced.
-Targets: p99 jitter < 2 ms, CPU < 20 % of a core, free-running >= 50x, 0 drops.
+idle_after_end: sim_node at real_time_factor 0 on run02 (capsizes within about a
+    second of wall time), then its CPU share over --seconds once the run is over (sim
+    time stopped, diagnostics repeated), from /proc/<pid>/stat.
+Targets: p99 jitter < 2 ms, CPU < 20 % of a core, free-running >= 50x, 0 drops,
+idle after the end < 5 % of a core.
 """
 
 import argparse
@@ -27,12 +30,12 @@ import sys
 import tempfile
 import time
 
-from herald_sim.replay import NodeProcesses, ros_environment
-from herald_sim.ros.names import SIM_TOPICS
+from herald_sim.bags.replay import NodeProcesses, ros_environment
+from herald_sim.ros.interface import SIM_TOPICS
 from rosbags.rosbag2 import Reader
 
 TARGETS = {'jitter_p99_ms': 2.0, 'cpu_share': 0.20, 'free_running_real_time_factor': 50.0,
-           'drops': 0}
+           'drops': 0, 'idle_cpu_share': 0.05}
 SCENARIO = 'run04'
 START_TIMEOUT_S = 60.0
 
@@ -95,12 +98,12 @@ def wall_clock(work: Path, seconds: float) -> dict:
         cpu = cpu_seconds(sim.pid) - cpu_start
         wall = time.monotonic() - wall_start
         nodes.stop('sim_node')
-    lateness = json.loads(stats.read_text())['timer_lateness_ms']
+    lateness = json.loads(stats.read_text())['tick_lateness_ms']
     return {'rate_hz': 100.0, 'window_s': round(wall, 2),
             'jitter_p50_ms': round(lateness['p50'], 3),
             'jitter_p99_ms': round(lateness['p99'], 3), 'jitter_max_ms': round(lateness['max'], 3),
             'jitter_samples': lateness['samples'],
-            'jitter_source': 'timer lateness inside sim_node (stats_file)',
+            'jitter_source': 'tick lateness against its wall time, inside sim_node (stats_file)',
             'cpu_share': round(cpu / wall, 4)}
 
 
@@ -130,6 +133,7 @@ def free_running(work: Path, with_recorder: bool) -> dict:
     result['cpu_s'] = cpu
     if with_recorder:
         written = bag_counts(bag)
+        written['/diagnostics'] -= written['/scenario/events']  # the player's, one per event
         published = sim['published']
         end_to_end_s = log_time(work / f'{name}_recorder.log', 'wrote') - start_s
         result.update({
@@ -142,6 +146,21 @@ def free_running(work: Path, with_recorder: bool) -> dict:
     return result
 
 
+def idle_after_end(work: Path, seconds: float) -> dict:
+    """Measure sim_node's CPU share once its free-running run is over (capsized)."""
+    log = work / 'idle_sim.log'
+    with NodeProcesses(ros_environment()) as nodes:
+        sim = nodes.start('sim_node', {'scenario': 'run02', 'real_time_factor': 0.0}, log)
+        wait_for_text(log, 'run over', sim)
+        time.sleep(1.0)  # the end logged: let the last messages go
+        cpu_start, wall_start = cpu_seconds(sim.pid), time.monotonic()
+        time.sleep(seconds)
+        cpu = cpu_seconds(sim.pid) - cpu_start
+        wall = time.monotonic() - wall_start
+    return {'scenario': 'run02', 'window_s': round(wall, 2),
+            'idle_cpu_share': round(cpu / wall, 4)}
+
+
 def main() -> int:
     """Run the benchmarks and print their JSON."""
     parser = argparse.ArgumentParser(description=__doc__.strip().split('\n')[0])
@@ -152,14 +171,17 @@ def main() -> int:
         work = Path(work)
         report = {'wall_clock': wall_clock(work, args.seconds),
                   'free_running': free_running(work, with_recorder=True),
-                  'free_running_without_recorder': free_running(work, with_recorder=False)}
+                  'free_running_without_recorder': free_running(work, with_recorder=False),
+                  'idle_after_end': idle_after_end(work, args.seconds)}
     report['targets'] = TARGETS
     report['met'] = {
         'jitter_p99_ms': report['wall_clock']['jitter_p99_ms'] < TARGETS['jitter_p99_ms'],
         'cpu_share': report['wall_clock']['cpu_share'] < TARGETS['cpu_share'],
         'free_running_real_time_factor': report['free_running']['real_time_factor']
         >= TARGETS['free_running_real_time_factor'],
-        'drops': report['free_running']['drops'] == TARGETS['drops']}
+        'drops': report['free_running']['drops'] == TARGETS['drops'],
+        'idle_cpu_share': report['idle_after_end']['idle_cpu_share']
+        < TARGETS['idle_cpu_share']}
     print(json.dumps(report, indent=2))
     return 0
 
