@@ -13,7 +13,7 @@ import dataclasses
 import math
 from typing import List, Tuple
 
-from herald_sim.config import load_scenario
+from herald_sim.config import ConfigError, load_scenario
 from herald_sim.model.simulation import Command, Sample, Simulator
 from herald_sim.ros.frames import model_rudder_from_ros, ros_rudder_from_model
 from herald_sim.runtime.loop import CAPSIZED, ENDED, ERROR, GATE, run_state, RunLoop, Sink
@@ -241,3 +241,18 @@ def test_a_bag_sink_does_not_change_the_run(tmp_path):
     alone = run(scenario, 0.05)
     with_bag = run_with_bag(scenario, tmp_path / 'bag', 0.05)
     assert (alone.states == with_bag.states).all() and (alone.time_s == with_bag.time_s).all()
+
+
+@pytest.mark.parametrize('value', ['"1987-02-29T18:24:00Z"', '"1987-03-06 18:24:00"',
+                                   '"1969-12-31T23:59:59Z"', '"2038-01-19T03:14:08Z"',
+                                   '1987-03-06T18:24:00Z'])
+def test_a_time_origin_is_a_utc_calendar_instant_within_ros_stamps(value):
+    """No 29 February 1987, no local time, nothing outside int32 seconds, a quoted string."""
+    with pytest.raises(ConfigError) as error:
+        load_scenario('run02', overrides=[f'time_origin={value}'])
+    assert error.value.key == 'time_origin'
+
+
+def test_a_time_origin_keeps_its_fraction_of_a_second_exactly():
+    scenario = load_scenario('run02', overrides=['time_origin="2001-09-09T01:46:40.000000001Z"'])
+    assert scenario.origin_ns == 10**18 + 1  # 1e9 s after the epoch, and 1 ns

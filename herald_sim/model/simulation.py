@@ -38,8 +38,8 @@ MAX_INGRESS_PHASES = 100
 MAX_TIMELINE_ENTRIES = 1000
 SCENARIO_NAME_PATTERN = r'[A-Za-z0-9_-]{1,64}'
 """Scenario names are simple identifiers: output directories are built from them."""
-TIME_ORIGIN_PATTERN = (r'(19[7-9][0-9]|20[0-3][0-9])-[0-9]{2}-[0-9]{2}'
-                       r'T[0-9]{2}:[0-9]{2}:[0-9]{2}(\.[0-9]{1,9})?Z')
+TIME_ORIGIN_PATTERN = (r'((19[7-9][0-9]|20[0-2][0-9]|203[0-7])-[0-9]{2}-[0-9]{2}'
+                       r'T[0-9]{2}:[0-9]{2}:[0-9]{2}(\.[0-9]{1,9})?Z)?')
 """A UTC instant in ISO 8601 (1970 to 2037: ROS stamps hold int32 seconds), or ''."""
 
 
