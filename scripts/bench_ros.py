@@ -6,8 +6,9 @@ Benchmark the ROS nodes; print one JSON object.
 
 wall_clock: sim_node at rate_hz 100, real_time_factor 1, with the recorder attached,
     on run04 (no capsize).  Tick jitter is the lateness of each tick against its wall
-    time on sim_node's schedule, measured inside sim_node (written to its stats_file); CPU is the sim_node process's user + system time from /proc/<pid>/stat
-    over the measuring window, as a share of one core.
+    time on sim_node's schedule, measured inside sim_node (written to its stats_file);
+    CPU is the sim_node process's user + system time from /proc/<pid>/stat over the
+    measuring window, as a share of one core.
 free_running: replay-style run of run04 through sim_node (real_time_factor 0),
     recorder and scenario_player.  real_time_factor is sim time over the wall time the
     simulator ran (from its stats_file); end_to_end_real_time_factor is sim time over

@@ -158,10 +158,11 @@ def test_commands_sign_and_garbage(nodes, probe, tmp_path):
                      what='odom and the command subscriptions')
     assert isinstance(odom[-1], Odometry) and odom[-1].twist.twist.angular.z == 0.0
     rudder.publish(Float64(data=0.3))  # port helm, ROS sign
+    probe.spin_until(lambda: received['rudder_angle'][-1].data > 0.05,
+                     what='the rudder moving to port')  # 2.3 deg/s: about 1.3 s of sim time
     count = len(odom)
-    probe.spin_until(lambda: len(odom) > count + 100, what='5 s of sim time')
+    probe.spin_until(lambda: len(odom) > count + 100, what='2 s more of sim time')
     assert odom[-1].twist.twist.angular.z > 1e-4
-    assert received['rudder_angle'][-1].data > 0.0
     for topic_messages in received.values():
         topic_messages.clear()
     for value in (math.nan, math.inf, -math.inf, 1e300, -1e300):

@@ -171,6 +171,9 @@ def test_help_lists_what_each_node_declares_and_needs_no_ros(nodes, probe, tmp_p
         names = probe.call(client, ListParameters.Request(), STARTUP_TIMEOUT_S).result.names
         declared = {n for n in names if n not in RCLPY_PARAMETERS and not n.startswith('qos_')}
         assert declared, node
+        if node != 'recorder':  # QoS overridable the rclpy way (the recorder's are offered)
+            assert {n.rsplit('.', 1)[-1] for n in names if n.startswith('qos_overrides.')} \
+                == {'depth', 'history', 'reliability'}, node
         result = help_text(node, no_ros)
         assert result.returncode == 0, result.stderr
         listed = {line.split()[0] for line in result.stdout.splitlines()
@@ -254,3 +257,13 @@ def test_a_command_flood_does_not_stop_the_clock(domain_id):
     assert report['node_alive'], report
     assert report['flood']['clock_rate_hz'] >= 50.0, report
     assert report['node_counted']['rejected commands'] > 1000, report
+
+
+def test_replay_runs_in_the_users_domain_unless_isolated(monkeypatch):
+    monkeypatch.setenv('ROS_DOMAIN_ID', '7')
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'SUBNET')
+    user = user_environment()
+    assert (user['ROS_DOMAIN_ID'], user['ROS_AUTOMATIC_DISCOVERY_RANGE']) == ('7', 'SUBNET')
+    private = ros_environment()
+    assert 100 <= int(private['ROS_DOMAIN_ID']) < 200
+    assert private['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'

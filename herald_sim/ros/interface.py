@@ -67,9 +67,10 @@ class QosProfile:
 PACING_WINDOW_TICKS = 50
 """Lead sim_node may take over the sim time a recorder reports on recorder/progress:
 50 ticks of about 10 messages stay within Fast DDS's shared-memory port queue (512)."""
-STREAM_DEPTH = 2 * PACING_WINDOW_TICKS
-"""History of the stream topics: twice the pacing window, so that a reliable sample not
-yet acknowledged by a paced recorder is still there to be resent."""
+STREAM_DEPTH = 4 * PACING_WINDOW_TICKS
+"""History of the stream topics: four times the pacing window (twice is the least), so
+that a reliable sample not yet acknowledged by a paced recorder is still there to be
+resent when topics arrive out of step under load; a late subscriber gets none of it."""
 STREAM_QOS = QosProfile(depth=STREAM_DEPTH)
 """/clock, the state topics and the markers: reliable, volatile (a late subscriber gets
 the next sample, never old ones)."""

@@ -82,6 +82,8 @@ IDLE_SPIN_S = 0.1
 PACING_WAIT_S = 0.001
 PACING_STALL_S = 1.0
 """A recorder silent this long while the simulator waits for it no longer holds it."""
+MATCH_TIMEOUT_S = 2.0
+"""Longest wait of a run's first tick (and of a resumption) for subscribers to connect."""
 MIN_TIMER_PERIOD_S = 0.001
 """The wall-clock timer fires at most this often; faster paces run several ticks a call."""
 CATCH_UP_BATCH_S = 0.02
@@ -276,6 +278,8 @@ class SimNode(Node, Sink):
         """When the last progress report of this run came (monotonic ns)."""
         self._waiting_since_ns = 0
         """Since when the simulator waits for a recorder (0: not waiting)."""
+        self._matching_until_ns = 0
+        """Until when the next tick waits for the subscribers to be matched (0: it does not)."""
         self._start_run(self.settings.build_simulator())
         self._configure_pace()
         self.create_timer(DIAGNOSTICS_CHECK_S, self._repeat_status)
@@ -423,15 +427,18 @@ class SimNode(Node, Sink):
         self._late_ticks = 0
         self._written_ticks = -1
         self._progress_ns = self._waiting_since_ns = 0
+        self._matching_until_ns = now_ns + round(MATCH_TIMEOUT_S * NANOSECONDS)
         self._anchor()
         if self.paused:
             self.loop.report_status(paused=True)
 
+    def _own_publishers(self) -> list:
+        return [self._clock_publisher, *self._state_publishers.values(),
+                *([self._tf_publisher] if self._tf_publisher else []),
+                self._markers_publisher, self._status_publisher]
+
     def _topic_names(self):
-        publishers = [self._clock_publisher, *self._state_publishers.values(),
-                      *([self._tf_publisher] if self._tf_publisher else []),
-                      self._markers_publisher, self._status_publisher]
-        return [publisher.topic_name for publisher in publishers]
+        return [publisher.topic_name for publisher in self._own_publishers()]
 
     @property
     def running(self) -> bool:
@@ -510,6 +517,7 @@ class SimNode(Node, Sink):
         else:
             self._running_since_ns = now_ns
             self._rtf_reference = (self.loop.stamp_ns, now_ns)
+            self._matching_until_ns = now_ns + round(MATCH_TIMEOUT_S * NANOSECONDS)
             self._anchor()
         self.paused = paused
 
@@ -564,7 +572,36 @@ class SimNode(Node, Sink):
 
     def recorders_keep_up(self) -> bool:
         """
-        Whether a tick may go now: no recorder, or it is close enough behind.
+        Whether a tick may go now: every subscriber is connected, and no recorder is behind.
+
+        After a start or a resumption the first tick waits (at most ``MATCH_TIMEOUT_S``)
+        until every recorder (a publisher of recorder/progress) subscribes to every stream
+        topic and every subscription the ROS graph shows there is matched by DDS: the
+        graph and DDS learn of a new subscriber separately, and a volatile sample sent
+        before DDS connects it never reaches it (a recorder would miss the first ticks).
+        """
+        if self._matching_until_ns:
+            if time.monotonic_ns() < self._matching_until_ns and \
+                    not self._subscribers_connected():
+                return False
+            self._matching_until_ns = 0
+        return self._recorder_close_enough()
+
+    def _subscribers_connected(self) -> bool:
+        def nodes(infos) -> set:
+            return {(info.node_name, info.node_namespace) for info in infos}
+
+        recorders = nodes(self.get_publishers_info_by_topic(self._progress.topic_name))
+        for publisher in self._own_publishers():
+            subscribers = self.get_subscriptions_info_by_topic(publisher.topic_name)
+            if publisher.get_subscription_count() < len(subscribers) or \
+                    not recorders <= nodes(subscribers):
+                return False
+        return True
+
+    def _recorder_close_enough(self) -> bool:
+        """
+        Whether no recorder reports progress, or the last report is close enough behind.
 
         A recorder that reports nothing for ``PACING_STALL_S`` while the simulator waits
         for it (one that joined a run under way and receives no tick yet, or one that
