@@ -26,6 +26,9 @@ import yaml
 
 SCENARIO = 'accident1987'
 WATER_DENSITY_KG_M3 = 1025.0
+ROSOUT = '/rosout'
+EVENT_LOG_PREFIX = 'event: '
+"""How the player logs an event (scenario_player.announce)."""
 pytestmark = pytest.mark.slow
 
 
@@ -55,6 +58,11 @@ def decoded(bags):
     return tuple(read(bag) for bag in bags)
 
 
+def event_text(log_text: str) -> str:
+    """Return the event a player's log line announces ('' if it is not an event)."""
+    return log_text[len(EVENT_LOG_PREFIX):] if log_text.startswith(EVENT_LOG_PREFIX) else ''
+
+
 def values(message) -> list:
     """Return the numbers and strings of a decoded message, depth first."""
     if isinstance(message, (int, float, str, bool)):
@@ -68,18 +76,36 @@ def values(message) -> list:
 
 
 def test_offline_bag_has_the_live_topics_types_and_counts(decoded):
-    """Same topics, types and message counts from both paths."""
+    """Same topics, types and message counts from both paths (/rosout: next test)."""
     live, offline = decoded
-    assert {t: (kind, len(msgs)) for t, (kind, msgs) in live.items()} == \
-        {t: (kind, len(msgs)) for t, (kind, msgs) in offline.items()}
+    assert {t: (kind, len(msgs)) for t, (kind, msgs) in live.items() if t != ROSOUT} == \
+        {t: (kind, len(msgs)) for t, (kind, msgs) in offline.items() if t != ROSOUT}
     assert {'/tf', '/markers', '/analysis', '/odom', '/scenario/events'} <= set(live)
     assert len(live['/scenario/events'][1]) == 7  # start, four entries, capsize, end
+
+
+def test_live_rosout_holds_the_herald_nodes_entries_and_the_offline_ones(decoded):
+    """The recorder keeps the herald nodes' /rosout entries, the player's events among them."""
+    live, offline = decoded
+    entries = live[ROSOUT][1]
+    assert {log.name for _, log in entries} == {'sim_node', 'scenario_player', 'recorder'}
+    player = [(log_ns, log.msg) for log_ns, log in entries if log.name == 'scenario_player']
+    for (event_ns, event), (log_ns, text) in zip(live['/scenario/events'][1],
+                                                 [p for p in player if event_text(p[1])]):
+        assert (log_ns, event_text(text)) == (event_ns, event.data)
+    assert len([p for p in player if event_text(p[1])]) == 7
+    offline_entries = {(log_ns, log.name, log.level, log.msg)
+                       for log_ns, log in offline.get(ROSOUT, ('', []))[1]}
+    assert offline_entries <= {(log_ns, log.name, log.level, log.msg)
+                               for log_ns, log in entries}
 
 
 def test_offline_bag_decodes_to_the_live_values(decoded):
     """Every message has the same stamps and values; the status differs only in the RTF."""
     live, offline = decoded
     for topic, (_, live_messages) in live.items():
+        if topic == ROSOUT:
+            continue  # the live bag also has sim_node's and the recorder's log lines
         offline_messages = offline[topic][1]
         for (live_ns, live_msg), (off_ns, off_msg) in zip(live_messages, offline_messages):
             if topic == '/status':

@@ -29,6 +29,7 @@ EXPECTED_TYPES = {
     '/imu': 'sensor_msgs/msg/Imu', '/status': 'diagnostic_msgs/msg/DiagnosticArray',
     '/scenario/events': 'std_msgs/msg/String', '/analysis': 'std_msgs/msg/Float64MultiArray',
     '/markers': 'visualization_msgs/msg/MarkerArray', '/tf': 'tf2_msgs/msg/TFMessage',
+    '/rosout': 'rcl_interfaces/msg/Log',
     **{f'/{topic}': 'std_msgs/msg/Float64' for topic in FLOAT_TOPICS}}
 SERIES_FIELDS = ('time_s', 'heel_rad', 'yaw_rate_rad_s', 'u_m_s', 'v_m_s', 'heading_rad',
                  'water_kg', 'north_m', 'east_m', 'roll_water_n_m', 'roll_turning_n_m',
@@ -189,7 +190,7 @@ def test_recorder_stopped_by_sigint_leaves_a_complete_bag(nodes, tmp_path):
         decoded = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages()]
         assert len(decoded) == reader.message_count > 0
         assert {c.topic for c in reader.connections} == {'/' + t.lstrip('/')
-                                                         for t in SIM_TOPICS} | {'/tf'}
+                                                         for t in SIM_TOPICS} | {'/tf', '/rosout'}
     with open(next(bag.glob('*.mcap')), 'rb') as stream:
         chunks = make_reader(stream).get_summary().chunk_indexes
     assert chunks and {chunk.compression for chunk in chunks} == {'zstd'}

@@ -86,6 +86,8 @@ class StatusKey:
     HEEL_RAD = 'heel rad'
     HEEL_DEG = 'heel deg'
     REAL_TIME_FACTOR = 'real-time factor'
+    RUN = 'run'
+    """An integer the simulator increments at every start of a run (start-up, reset, reload)."""
     PUBLISHED_PREFIX = 'published '
     """Followed by a topic: the messages published on it since the run started."""
 
@@ -95,3 +97,12 @@ def published_counts(values: Dict[str, str]) -> Dict[str, int]:
     prefix = StatusKey.PUBLISHED_PREFIX
     return {key[len(prefix):]: int(value) for key, value in values.items()
             if key.startswith(prefix)}
+
+
+# ---------------------------------------------------------------- H-RECORDER's constants
+ROSOUT_TOPIC = '/rosout'
+ROSOUT_TYPE = 'rcl_interfaces/msg/Log'
+SIM_NODE = 'sim_node'
+"""The simulator's node name: its diagnostics status carries it (with its namespace)."""
+HERALD_NODES = (SIM_NODE, 'scenario_player', 'recorder')
+"""The nodes whose /rosout entries a bag records (by logger name, namespace removed)."""

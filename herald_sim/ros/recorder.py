@@ -3,36 +3,60 @@ ROS 2 node ``recorder``: write the simulator's topics into a rosbag2 (MCAP) bag.
 
     python -m herald_sim.ros.recorder --ros-args -p output:=bags/run02
 
-It waits until every topic of ``topics`` has a publisher, takes each one's type and
-offered QoS from the graph, and subscribes raw (the CDR bytes are written unchanged)
-with the offered reliability and durability and a keep-all history.  The log time
-of a message is sim time: its header stamp, or else the stamp of the last ``/clock``
-published before it, matched by the DDS source timestamps: different topics arrive
-far out of order under load.  Messages are taken in batches, with their DDS message
-info, by a single-threaded executor (rclpy 7.1.6's EventsExecutor cannot pass the
-message info).  After each batch it publishes the newest sim time written on
-recorder/progress, which paces the simulator.  It ends on 'end' on scenario/events,
-once everything in flight is written, or on SIGINT / SIGTERM; either way the bag is
-closed complete, and the messages written per topic are logged and compared with the
-simulator's final status counts.
+It first claims ``output`` by creating the directory, so that an existing bag or a
+second recorder of the same output is refused at once, before discovery.  It then waits
+until every topic of ``topics`` has a publisher, takes each one's type and offered QoS
+from the graph, and subscribes raw (the CDR bytes are written unchanged) with the
+offered reliability and durability and a keep-all history.  It also records the /rosout
+entries of the herald nodes (``HERALD_NODES``, by logger name), and /tf: the
+simulator's own where tf2_msgs exists (a real Jazzy install, where sim_node publishes
+it), else derived from odom by the bag writer; never both.
+
+Messages are taken in batches through a wait set, with their DDS message info, and
+written in the order they were published (their DDS source timestamps): a message is
+held until a /clock published after it has arrived, or until it is ``SKEW_S`` old, for
+different topics arrive out of order under load.  The log time of a message is sim
+time: its header stamp, or else the stamp of the last /clock published before it.
+After each batch the newest sim time written goes out on recorder/progress, which
+paces the simulator.  A diagnostics message identical to the last one written (same
+stamp, same count of published diagnostics: the simulator repeats its last one while
+paused) is written once; the simulator's diagnostics from before the first /clock
+recorded are not written (the run's first tick reports afresh).  The bag is written in
+chunks of at most half a second (``herald_sim.bags.writer``): a killed recorder loses
+no more, and ``herald-sim bag recover`` completes what it left.
+
+It ends, closing the bag, with exit code:
+
+- 0 on 'end' on scenario/events, once everything in flight is written, or on SIGINT /
+  SIGTERM: the bag is complete;
+- 1 if the bag holds fewer messages than the simulator published since the first
+  diagnostics recorded, if the simulator is dead (no diagnostics and no /clock for
+  ``dead_timeout_s`` of wall time; a paused simulator repeats its diagnostics), or if
+  the bag cannot be written (a full disk: it then keeps what it can, see
+  ``herald-sim bag recover``);
+- 2 on bad parameters, an existing ``output`` among them;
+- 3 when a new run begins (the ``run`` counter of the diagnostics changes, /clock
+  jumps back, or a second publisher of the simulator's topics appears): the bag holds
+  the first run up to that moment, and nothing of the second.
 """
 
-from bisect import bisect_right
-from collections import deque
+from bisect import bisect_left, bisect_right
+from contextlib import ExitStack
+from dataclasses import dataclass
 import functools
 from importlib import import_module
+from importlib.util import find_spec
 from pathlib import Path
 import struct
 import time
-from typing import Dict, List, Optional, Tuple
+from typing import Any, Dict, List, Optional, Tuple
 
 from diagnostic_msgs.msg import DiagnosticArray
-from herald_sim.bags.writer import BagWriter, custom_data
+from herald_sim.bags.writer import BagExistsError, BagWriter, custom_data
 from herald_sim.config import ConfigError, load_scenario, scenario_setup
 from herald_sim.ros.interface import (
-    CLOCK_TOPIC, COMPRESSIONS, EVENTS_TOPIC, PROGRESS_QOS, PROGRESS_TOPIC, published_counts,
-    RECORDED_TOPICS, STATUS_TOPIC, TF_TOPIC)
-from herald_sim.ros.messages import status_values
+    CLOCK_TOPIC, COMPRESSIONS, EVENTS_TOPIC, HERALD_NODES, PROGRESS_QOS, PROGRESS_TOPIC,
+    published_counts, RECORDED_TOPICS, ROSOUT_TOPIC, STATUS_TOPIC, StatusKey, TF_TOPIC)
 from herald_sim.ros.node_main import (
     declare_parameters, DOUBLE, EXIT_FAILURE, EXIT_OK, NodeError, parameter_error, read_once,
     run_node, StopRequest, STRING, STRINGS)
@@ -40,6 +64,7 @@ from herald_sim.ros.qos import rclpy_qos
 from herald_sim.runtime.timeline import END_EVENT, NANOSECONDS, START_EVENT_PREFIX
 from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
@@ -49,9 +74,28 @@ from rosbags.interfaces import QosTime
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 
+EXIT_NEW_RUN = 3
+"""Exit code: a new run began; the bag holds the first one (see the module docstring)."""
 SPIN_S = 0.05
+"""Longest wait for messages before the recorder looks at the time (signals, timeouts)."""
 DISCOVERY_POLL_S = 0.05
+SKEW_S = 0.2
+"""A message is held at most this long (wall) waiting for a later /clock."""
+SKEW_NS = round(SKEW_S * NANOSECONDS)
+PROGRESS_TICKS = 10
+"""recorder/progress goes out once this many /clock messages more are written, a fifth
+of sim_node's pacing window (PACING_WINDOW_TICKS, 50): the simulator never waits on it."""
+PROGRESS_PERIOD_S = 0.005
+"""... or at the latest this long after the last one, when there is news."""
+SERVICE_PERIOD_S = 0.1
+"""How often the node's services (parameters) are served and the graph looked at."""
+SIM_TIME_KEEP = 1 << 14
+"""/clock messages remembered for the sim time of late header-less messages."""
 HEADER_FIELD = ('header', 'std_msgs/Header')
+CLOCK, HEADER, CLOCK_TIME = 'clock', 'header', 'clock time'
+"""How a topic's log time is found: its own stamp, its header's, the last clock's."""
+Status = Tuple[int, Dict[str, str]]
+"""The stamp (ns) and values of the simulator's status in a diagnostics message."""
 
 
 PARAMETERS = {
@@ -66,6 +110,8 @@ PARAMETERS = {
     'discovery_timeout_s': (30.0, read_once(DOUBLE, 'how long to wait for every topic')),
     'drain_idle_s': (0.5, read_once(DOUBLE, "after 'end', stop once nothing arrived this long")),
     'drain_timeout_s': (10.0, read_once(DOUBLE, "after 'end', stop after this long anyway")),
+    'dead_timeout_s': (10.0, read_once(
+        DOUBLE, 'stop (exit 1) when neither diagnostics nor /clock came for this long (wall)')),
 }
 
 
@@ -79,6 +125,17 @@ def cdr_stamp_ns(data: bytes) -> int:
     """Return the builtin_interfaces/Time at the start of a CDR message, in ns."""
     sec, nanosec = struct.unpack_from('<iI' if data[1] & 1 else '>iI', data, 4)
     return sec * NANOSECONDS + nanosec
+
+
+def log_name(data: bytes) -> str:
+    """Return the logger name of a CDR rcl_interfaces/Log (after its stamp and level)."""
+    (length,) = struct.unpack_from('<I' if data[1] & 1 else '>I', data, 16)
+    return data[20:20 + max(length - 1, 0)].decode(errors='replace')
+
+
+def is_herald_logger(name: str) -> bool:
+    """Whether a logger name is a herald node's (``ns.sim_node`` or ``sim_node``)."""
+    return name.rsplit('.', 1)[-1] in HERALD_NODES
 
 
 def bag_qos(profile: QoSProfile) -> Qos:
@@ -111,7 +168,7 @@ def scenario_custom_data(name_or_path: str, model_file: str, overrides) -> Dict[
 
 
 class SimTimeLog:
-    """Sim-time log stamps of header-less messages, from the /clock publication times."""
+    """The sim time at each /clock publication (the log time of header-less messages)."""
 
     def __init__(self) -> None:
         self.published_ns: List[int] = []
@@ -122,16 +179,36 @@ class SimTimeLog:
         """Record a clock message (clock messages arrive in the order published)."""
         self.published_ns.append(published_ns)
         self.stamps_ns.append(stamp_ns)
-
-    def covers(self, published_ns: int) -> bool:
-        """Whether a clock published after ``published_ns`` has been seen."""
-        return bool(self.published_ns) and published_ns < self.published_ns[-1]
+        if len(self.published_ns) > 2 * SIM_TIME_KEEP:
+            del self.published_ns[:SIM_TIME_KEEP], self.stamps_ns[:SIM_TIME_KEEP]
 
     def stamp_at(self, published_ns: int) -> int:
         """Return the sim time of the last clock published before ``published_ns``."""
         if not self.stamps_ns:
             return 0
         return self.stamps_ns[max(bisect_right(self.published_ns, published_ns) - 1, 0)]
+
+    def published_back(self, published_ns: int, clocks: int) -> Optional[int]:
+        """Return when the ``clocks``-th last clock before ``published_ns`` was published."""
+        index = bisect_left(self.published_ns, published_ns) - clocks
+        return self.published_ns[index] if 0 <= index < len(self.published_ns) else None
+
+
+@dataclass(eq=False)
+class Feed:
+    """One recorded topic: its subscription and how its messages are stamped and checked."""
+
+    topic: str
+    subscription: Subscription
+    stamp: str
+    """CLOCK, HEADER or CLOCK_TIME."""
+    single_publisher: bool
+    """One publisher only (the simulator's): its sequence numbers are checked."""
+    last_sequence: Optional[int] = None
+
+
+class NewRun(Exception):
+    """A new run began while recording; the message says how it showed."""
 
 
 class Recorder(Node):
@@ -143,13 +220,13 @@ class Recorder(Node):
         if not self.params['output']:
             raise parameter_error('recorder', 'output', 'required: the bag directory to create')
         self.output = Path(self.params['output'])
-        if self.output.exists():
-            raise parameter_error('recorder', 'output', f'{self.output} exists already; '
-                                  'refusing to overwrite it')
         self.compression = self.params['compression']
         if self.compression not in COMPRESSIONS:
             raise parameter_error('recorder', 'compression', f'{self.compression!r}: expected '
                                   f'one of {COMPRESSIONS}')
+        for name in ('dead_timeout_s', 'discovery_timeout_s'):
+            if not self.params[name] > 0.0:
+                raise parameter_error('recorder', name, f'{self.params[name]}: expected > 0 s')
         self.topics = [self.resolve_topic_name(t) for t in self.params['topics']]
         self.clock_topic, self.status_topic, self.events_topic, self.odom_topic = (
             self.resolve_topic_name(t) for t in (CLOCK_TOPIC, STATUS_TOPIC, EVENTS_TOPIC, 'odom'))
@@ -158,37 +235,86 @@ class Recorder(Node):
             self.custom_data = scenario_custom_data(
                 self.params['scenario'], self.params['model_file'],
                 self.params['overrides'])
-        self.writer = BagWriter(self.output, self.compression)
-        self.stamp_kinds: Dict[str, str] = {}
+        try:
+            self.writer = BagWriter(self.output, self.compression)
+        except BagExistsError as error:
+            raise parameter_error('recorder', 'output', str(error)) from None
+        self.sim_tf = find_spec('tf2_msgs') is not None
+        """Whether the simulator publishes /tf itself (tf2_msgs exists: a real install)."""
         self.sim_counts: Dict[str, int] = {}
+        """The 'published' counts of the simulator's last diagnostics."""
         self.sim_time = SimTimeLog()
-        self.pending: deque = deque()
+        self.sim_names: Tuple[str, ...] = ()
+        """Names the simulator's diagnostics status may carry."""
+        self.feeds: List[Feed] = []
+        self.pending: List[tuple] = []
+        """(published ns, arrival number, feed, CDR data, decoded status) not yet written."""
+        self._arrivals = 0
+        self.newest_clock_ns: Optional[int] = None
+        """Source timestamp of the newest /clock taken."""
+        self.first_clock_ns: Optional[int] = None
+        """Source timestamp of the first /clock written."""
+        self.clock_stamp_ns: Optional[int] = None
+        """Stamp of the last /clock written."""
+        self._clock_published_ns = 0
+        self._clocks_written = 0
+        self.run: Optional[str] = None
+        """The run counter of the run being recorded (None until its first diagnostics)."""
+        self.cut_ns: Optional[int] = None
+        """Nothing published at or after this instant is written (a new run began)."""
+        self.new_run = ''
+        """How a new run showed ('' while none did)."""
+        self._last_status_key: Optional[tuple] = None
+        self._baseline: Optional[Tuple[int, Dict[str, int]]] = None
+        """Stamp and counts of the first diagnostics written (drops are counted from it)."""
+        self._written_after: Dict[str, int] = {}
         self.end_seen_at: Optional[float] = None
         self.last_arrival = time.monotonic()
-        self._recorded: List[Tuple[str, Subscription]] = []
+        """Wall time (monotonic) a message other than a repeat last arrived."""
+        self.last_alive = time.monotonic()
+        """Wall time (monotonic) diagnostics or a /clock last arrived."""
         self._progress = self.create_publisher(Clock, PROGRESS_TOPIC, rclpy_qos(PROGRESS_QOS))
         self._progress_msg = Clock()
+        self._progress_sent_ns: Optional[int] = None
+        self._progress_at = 0.0
+        self._progress_clocks = 0
+        self._handles = ExitStack()
+        self._wait_set: Any = None
+        self._wake_feeds: List[Feed] = []
 
     # ---------------------------------------------------------------- set-up
 
     def discover(self, stop: StopRequest) -> Optional[Dict[str, str]]:
         """Wait for a publisher on every topic; return each topic's type (None if stopped)."""
+        required = self.topics + ([TF_TOPIC] if self.sim_tf and TF_TOPIC not in self.topics
+                                  else [])
         deadline = time.monotonic() + self.params['discovery_timeout_s']
         while True:
             types = dict(self.get_topic_names_and_types())
-            found = {t: types[t] for t in self.topics
+            found = {t: types[t] for t in required
                      if t in types and self.count_publishers(t) > 0}
-            if len(found) == len(self.topics) or stop or time.monotonic() > deadline:
+            if len(found) == len(required) or stop or time.monotonic() > deadline:
                 break
             time.sleep(DISCOVERY_POLL_S)
         if stop:
             return None
-        missing = [t for t in self.topics if t not in found]
+        missing = [t for t in required if t not in found]
         if missing:
-            raise NodeError(f'no publisher of {", ".join(missing)} found; nothing recorded')
+            raise NodeError(f'no publisher of {", ".join(missing)} found in '
+                            f'{self.params["discovery_timeout_s"]:g} s; nothing recorded')
         mixed = {t: names for t, names in found.items() if len(names) != 1}
         if mixed:
             raise NodeError(f'topics with more than one type: {mixed}')
+        clocks = self.get_publishers_info_by_topic(self.clock_topic)
+        if len(clocks) > 1:
+            raise NodeError(f'{len(clocks)} publishers of {self.clock_topic} (nodes '
+                            + ', '.join(sorted({c.node_name for c in clocks}))
+                            + '): more than one simulator; nothing recorded')
+        if clocks:
+            namespace = clocks[0].node_namespace.rstrip('/')
+            self.sim_names = (f'{namespace}/{clocks[0].node_name}', clocks[0].node_name)
+        if ROSOUT_TOPIC in types and ROSOUT_TOPIC not in found:
+            found[ROSOUT_TOPIC] = types[ROSOUT_TOPIC]
         return {topic: names[0] for topic, names in found.items()}
 
     def start(self, types: Dict[str, str]) -> None:
@@ -196,76 +322,214 @@ class Recorder(Node):
         tf_from = self.odom_topic if self.odom_topic in types and TF_TOPIC not in types else ''
         self.writer.tf_from_odom = tf_from
         self.writer.start()
+        if self.custom_data:
+            self.writer.set_custom_data(self.custom_data)
+        clocks = self.get_publishers_info_by_topic(self.clock_topic)
+        simulator = clocks[0] if clocks else None
         for topic, msgtype in types.items():
-            offered = [info.qos_profile for info in self.get_publishers_info_by_topic(topic)]
+            publishers = self.get_publishers_info_by_topic(topic)
+            offered = [info.qos_profile for info in publishers]
             self.writer.add_topic(topic, msgtype, [bag_qos(p) for p in offered])
             cls = message_class(msgtype)
             if topic == self.clock_topic:
-                self.stamp_kinds[topic] = 'clock'
+                stamp = CLOCK
             elif next(iter(cls.get_fields_and_field_types().items()), None) == HEADER_FIELD:
-                self.stamp_kinds[topic] = 'header'
+                stamp = HEADER
             else:
-                self.stamp_kinds[topic] = 'clock time'
-            self._recorded.append((topic, self.create_subscription(
-                cls, topic, functools.partial(self._on_message, topic),
-                subscription_qos(offered), raw=True)))
+                stamp = CLOCK_TIME
+            from_simulator = simulator is not None and all(
+                (info.node_name, info.node_namespace) == (simulator.node_name,
+                                                          simulator.node_namespace)
+                for info in publishers)
+            feed = Feed(topic, None, stamp, from_simulator)  # type: ignore[arg-type]
+            feed.subscription = self.create_subscription(
+                cls, topic, functools.partial(self._on_message, feed),
+                subscription_qos(offered), raw=True)
+            self.feeds.append(feed)
+            self._written_after[topic] = 0
+        # Diagnostics first: a new run shows in them before its ticks are taken.
+        self.feeds.sort(key=lambda feed: feed.topic != self.status_topic)
+        for feed in self.feeds:
+            self._handles.enter_context(feed.subscription.handle)
+        assert self.context.handle is not None
+        self._handles.enter_context(self.context.handle)
+        # Waking on /clock alone: a wait costs about 10 us per subscription in it, and
+        # every tick begins with a clock; the rest is taken then or after SPIN_S.
+        self._wake_feeds = [f for f in self.feeds if f.stamp == CLOCK] or self.feeds
+        self._wait_set = _rclpy.WaitSet(len(self._wake_feeds), 0, 0, 0, 0, 0,
+                                        self.context.handle)
         self.get_logger().info(f'recording {len(types)} topics into {self.output}'
                                + (f', and {TF_TOPIC} from odom' if tf_from else ''))
 
-    # ---------------------------------------------------------------- recording
+    # ---------------------------------------------------------------- taking messages
 
-    def _on_message(self, topic: str, data: bytes, info: dict) -> None:
-        """Write the message the executor took, then everything the subscriptions hold."""
-        self._write(topic, data, info)
-        self.drain()
+    def wait(self, timeout_s: float) -> None:
+        """Wait until a /clock arrives (a tick begins), or ``timeout_s``."""
+        wait_set = self._wait_set
+        wait_set.clear_entities()
+        for feed in self._wake_feeds:
+            wait_set.add_subscription(feed.subscription.handle)
+        wait_set.wait(round(timeout_s * NANOSECONDS))
+
+    def _on_message(self, feed: Feed, data: bytes, info: dict) -> None:
+        """Take a message the executor took (between batches, while serving services)."""
+        self._arrive(feed, data, info)
 
     def drain(self) -> None:
-        """Take and write every message waiting in any subscription, the clock first."""
-        taken = False
-        for topic, subscription in self._recorded:
-            with subscription.handle:
-                while True:
-                    message = subscription.handle.take_message(subscription.msg_type, True)
-                    if message is None:
-                        break
-                    self._write(topic, *message)
-                    taken = True
-        if taken:
-            self.last_arrival = time.monotonic()
-            if self.sim_time.stamps_ns:
-                written = self._progress_msg.clock
-                written.sec, written.nanosec = divmod(self.sim_time.stamps_ns[-1], NANOSECONDS)
-                self._progress.publish(self._progress_msg)
+        """Take every message waiting in any subscription."""
+        arrive = self._arrive
+        for feed in self.feeds:
+            handle = feed.subscription.handle
+            take = handle.take_message
+            msg_type = feed.subscription.msg_type
+            while True:
+                message = take(msg_type, True)
+                if message is None:
+                    break
+                arrive(feed, *message)
 
-    def _write(self, topic: str, data: bytes, info: dict) -> None:
-        kind = self.stamp_kinds[topic]
+    def _arrive(self, feed: Feed, data: bytes, info: dict) -> None:
+        """Queue a message (checking its publisher, taking note of clocks and diagnostics)."""
         published_ns = info['source_timestamp']
-        if kind == 'clock time':
-            self.pending.append((topic, published_ns, data))
+        if feed.single_publisher:
+            sequence = info['publication_sequence_number']
+            last = feed.last_sequence
+            feed.last_sequence = sequence
+            if sequence is not None and last is not None and sequence != last + 1:
+                self._irregular(feed, last, sequence, published_ns)
+        status = None
+        if feed.stamp == CLOCK:
+            self.newest_clock_ns = published_ns
+            self.last_alive = self.last_arrival = time.monotonic()
+        elif feed.topic == self.status_topic:
+            status = self._simulator_status(data)
+            if status is not None:
+                self.last_alive = time.monotonic()
+                if self._status_key(status) == self._last_status_key:
+                    return  # a repeat of the last one written: taken note of, not kept
+            self.last_arrival = time.monotonic()
+        elif feed.topic == ROSOUT_TOPIC:
+            if not is_herald_logger(log_name(data)):
+                return
         else:
-            stamp_ns = cdr_stamp_ns(data)
-            self._store(topic, stamp_ns, data)
-            if kind == 'clock':
-                self.sim_time.add_clock(published_ns, stamp_ns)
-        if topic == self.status_topic:
-            self._note_status(data)
-        elif topic == self.events_topic:
-            self._note_event(data)
-        self._write_pending(final=False)
+            self.last_arrival = time.monotonic()
+        self._arrivals += 1
+        self.pending.append((published_ns, self._arrivals, feed, data, status))
 
-    def _write_pending(self, final: bool) -> None:
-        """Write the header-less messages whose sim time is known (all of them if final)."""
+    def _irregular(self, feed: Feed, last: int, sequence: int, published_ns: int) -> None:
+        """Handle a sequence number out of order: a second publisher (a new run), or losses."""
+        publishers = self.count_publishers(feed.topic)
+        if sequence <= last or publishers > 1:
+            self._cut(published_ns, f'a second publisher of {feed.topic} appeared '
+                                    f'({publishers} publishers)')
+        else:
+            self.get_logger().error(f'{sequence - last - 1} messages on {feed.topic} lost '
+                                    'before they reached the recorder')
+
+    def _simulator_status(self, data: bytes) -> Optional[Status]:
+        """Return the stamp and values of the simulator's status in diagnostics, if any."""
+        array = deserialize_message(data, DiagnosticArray)
+        for status in array.status:
+            if status.name in self.sim_names or not self.sim_names:
+                return cdr_stamp_ns(data), {pair.key: pair.value for pair in status.values}
+        return None
+
+    def _status_key(self, status: Status) -> tuple:
+        """Return what tells a repeat: the stamp and the count of published diagnostics."""
+        stamp_ns, values = status
+        return stamp_ns, values.get(StatusKey.PUBLISHED_PREFIX + self.status_topic)
+
+    # ---------------------------------------------------------------- writing
+
+    def release(self, final: bool = False) -> None:
+        """
+        Write, in publishing order, the held messages whose sim time is known.
+
+        That is those published before the newest /clock taken, or ``SKEW_S`` ago
+        (all of them if ``final``); none before the first /clock (their sim time is
+        that clock's), unless final.
+        """
         pending = self.pending
-        while pending and (final or self.sim_time.covers(pending[0][1])):
-            topic, published_ns, data = pending.popleft()
-            self._store(topic, self.sim_time.stamp_at(published_ns), data)
+        if not pending:
+            return
+        if final:
+            limit = None
+        elif self.newest_clock_ns is None:
+            return
+        else:
+            limit = max(self.newest_clock_ns, time.time_ns() - SKEW_NS)
+        pending.sort()
+        count = len(pending) if limit is None else bisect_left(pending, (limit,))
+        if count:
+            batch = pending[:count]
+            del pending[:count]
+            for item in batch:
+                self._write(*item)
 
-    def _store(self, topic: str, stamp_ns: int, data: bytes) -> None:
-        self.writer.write(topic, stamp_ns, data)
+    def _write(self, published_ns: int, _arrival: int, feed: Feed, data: bytes,
+               status: Optional[Status]) -> None:
+        if self.cut_ns is not None and published_ns >= self.cut_ns:
+            return
+        kind = feed.stamp
+        if kind == HEADER:
+            stamp_ns = cdr_stamp_ns(data)
+        elif kind == CLOCK:
+            stamp_ns = cdr_stamp_ns(data)
+            if self.clock_stamp_ns is not None and stamp_ns <= self.clock_stamp_ns:
+                self._cut(published_ns, f'{feed.topic} went back from '
+                                        f'{self.clock_stamp_ns / NANOSECONDS:.3f} s to '
+                                        f'{stamp_ns / NANOSECONDS:.3f} s')
+                return
+            self.clock_stamp_ns, self._clock_published_ns = stamp_ns, published_ns
+            self._clocks_written += 1
+            self.sim_time.add_clock(published_ns, stamp_ns)
+            if self.first_clock_ns is None:
+                self.first_clock_ns = published_ns
+        elif published_ns > self._clock_published_ns:  # after the last clock, as is usual
+            stamp_ns = self.clock_stamp_ns or 0
+        else:
+            stamp_ns = self.sim_time.stamp_at(published_ns)
+        if status is not None:
+            if not self._accept_status(published_ns, status):
+                return
+        elif (self._baseline is not None and stamp_ns > self._baseline[0]
+              and feed.topic != self.status_topic):
+            self._written_after[feed.topic] += 1
+        if feed.topic == self.events_topic:
+            self._note_event(data)
+        self.writer.write(feed.topic, stamp_ns, data)
 
-    def _note_status(self, data: bytes) -> None:
-        values = status_values(deserialize_message(data, DiagnosticArray))
+    def _accept_status(self, published_ns: int, status: Status) -> bool:
+        """Check the simulator's diagnostics in publishing order; whether to write them."""
+        if self.first_clock_ns is None or published_ns < self.first_clock_ns:
+            return False  # from before the recording (the run's first tick reports afresh)
+        key = self._status_key(status)
+        if key == self._last_status_key:
+            return False
+        stamp_ns, values = status
+        run = values.get(StatusKey.RUN)
+        if self.run is None:
+            self.run = run
+        elif run != self.run:
+            clocks = int(values.get(StatusKey.PUBLISHED_PREFIX + self.clock_topic, '1'))
+            started_ns = self.sim_time.published_back(published_ns, clocks)
+            self._cut(published_ns if started_ns is None else started_ns,
+                      f'the run counter of the diagnostics went from {self.run} to {run}')
+            return False
+        self._last_status_key = key
         self.sim_counts = published_counts(values)
+        if self._baseline is None:
+            self._baseline = (stamp_ns, dict(self.sim_counts))
+        else:
+            self._written_after[self.status_topic] += 1
+        return True
+
+    def _cut(self, published_ns: int, how: str) -> None:
+        """Note a new run that began at ``published_ns``: nothing from then is written."""
+        if self.cut_ns is None or published_ns < self.cut_ns:
+            self.cut_ns = published_ns
+        if not self.new_run:
+            self.new_run = how
 
     def _note_event(self, data: bytes) -> None:
         text = deserialize_message(data, String).data
@@ -276,15 +540,55 @@ class Recorder(Node):
             except (ConfigError, FileNotFoundError) as error:
                 self.get_logger().warning(f'custom_data: scenario {name!r}: {error}')
                 self.custom_data = custom_data({'name': name})
+            self.writer.set_custom_data(self.custom_data)
         elif text == END_EVENT and self.end_seen_at is None:
             self.end_seen_at = time.monotonic()
             self.get_logger().info("'end' received: writing what is in flight")
 
+    # ---------------------------------------------------------------- the loop
+
+    def step(self) -> None:
+        """Wait for messages, take and write them, publish the progress, flush chunks."""
+        owed = self.clock_stamp_ns is not None and self.clock_stamp_ns != self._progress_sent_ns
+        self.wait(PROGRESS_PERIOD_S if owed else SPIN_S)
+        self.drain()
+        self.release()
+        now = time.monotonic()
+        if (self.clock_stamp_ns is not None and self.clock_stamp_ns != self._progress_sent_ns
+                and (self._clocks_written - self._progress_clocks >= PROGRESS_TICKS
+                     or now - self._progress_at >= PROGRESS_PERIOD_S)):
+            self._progress_msg.clock.sec, self._progress_msg.clock.nanosec = divmod(
+                self.clock_stamp_ns, NANOSECONDS)
+            self._progress.publish(self._progress_msg)
+            self._progress_sent_ns, self._progress_at = self.clock_stamp_ns, now
+            self._progress_clocks = self._clocks_written
+        self.writer.flush_due()
+
+    def look_around(self) -> None:
+        """Check the graph for a second simulator and the simulator for signs of life."""
+        publishers = self.count_publishers(self.clock_topic)
+        if publishers > 1:
+            self._cut(time.time_ns(), f'a second publisher of {self.clock_topic} appeared')
+        silent_s = time.monotonic() - self.last_alive
+        if silent_s > self.params['dead_timeout_s'] and not self.new_run:
+            raise NodeError(f'no diagnostics and no {self.clock_topic} from the simulator for '
+                            f'{silent_s:.1f} s (dead_timeout_s '
+                            f'{self.params["dead_timeout_s"]:g}): it is not running')
+
     def missing_counts(self) -> Dict[str, Tuple[int, int]]:
-        """Return {topic: (written, published)} where the simulator published more."""
-        written = self.writer.counts
-        return {topic: (written[topic], count) for topic, count in self.sim_counts.items()
-                if topic in written and written[topic] < count}
+        """
+        Return {topic: (written, published)} where the simulator published more.
+
+        Counted from the first diagnostics written: a recorder that joined late has not
+        missed what was published before it.
+        """
+        if self._baseline is None:
+            return {}
+        _, first = self._baseline
+        written = self._written_after
+        return {topic: (written[topic], count - first.get(topic, 0))
+                for topic, count in self.sim_counts.items()
+                if topic in written and written[topic] < count - first.get(topic, 0)}
 
     def scenario_over(self) -> bool:
         """Whether 'end' was seen and everything in flight has been written."""
@@ -295,15 +599,16 @@ class Recorder(Node):
             return True
         if now - self.last_arrival < self.params['drain_idle_s']:
             return False
-        self._write_pending(final=True)  # the simulator is paused: no clock will follow
+        self.release(final=True)  # the simulator is paused: no clock will follow
         return not self.missing_counts()
 
     def close(self) -> int:
         """Write what is left, close the bag, log the counts; return the exit code."""
         self.drain()
-        self._write_pending(final=True)
+        self.release(final=True)
         self.writer.set_custom_data(self.custom_data)
         self.writer.close()
+        self._handles.close()
         written = self.writer.counts
         self.get_logger().info(
             f'wrote {sum(written.values())} messages to {self.output}: '
@@ -314,8 +619,48 @@ class Recorder(Node):
                                     + ', '.join(f'{topic} {written} of {published}'
                                                 for topic, (written, published)
                                                 in missing.items()))
-            return EXIT_FAILURE
-        return EXIT_OK
+        if self.new_run:
+            end_s = (self.clock_stamp_ns or 0) / NANOSECONDS
+            self.get_logger().warning(
+                f'a new run began ({self.new_run}): the bag holds the run up to sim time '
+                f'{end_s:.3f} s; stopped (exit code {EXIT_NEW_RUN})')
+            return EXIT_NEW_RUN
+        return EXIT_FAILURE if missing else EXIT_OK
+
+    def close_after_error(self, error: OSError) -> None:
+        """Keep what can be kept of the bag after a write error; log what happened."""
+        self._handles.close()
+        try:
+            lost = self.writer.close_after_error()
+        except OSError as second:
+            self.get_logger().error(
+                f'cannot write the bag: {error}; closing it failed too ({second.strerror}): '
+                f'its complete chunks stay in {self.output}; free space and run '
+                f'`herald-sim bag recover {self.output}`')
+            return
+        self.get_logger().error(
+            f'cannot write the bag: {error}; closed it without the last {lost} messages: '
+            f'{sum(self.writer.counts.values())} messages in {self.output}')
+
+
+def _record(recorder: Recorder, executor: SingleThreadedExecutor, stop: StopRequest) -> int:
+    """Record until the scenario ends, a signal, a new run or a dead simulator."""
+    next_look = 0.0
+    try:
+        while not stop and not recorder.new_run and not recorder.scenario_over():
+            recorder.step()
+            now = time.monotonic()
+            if now >= next_look:
+                next_look = now + SERVICE_PERIOD_S
+                executor.spin_once(timeout_sec=0.0)
+                recorder.look_around()
+    except NodeError as error:
+        recorder.get_logger().error(f'{error}; closing the bag')
+        recorder.close()
+        return EXIT_FAILURE
+    if stop:
+        recorder.get_logger().info(f'{stop.signal_name}: closing the bag')
+    return recorder.close()
 
 
 def _run(stop: StopRequest) -> int:
@@ -329,21 +674,18 @@ def _run(stop: StopRequest) -> int:
             return EXIT_OK
         recorder.start(types)
         try:
-            while not stop and not recorder.scenario_over():
-                executor.spin_once(timeout_sec=SPIN_S)
-                recorder.drain()
-        finally:  # a complete bag, whatever happened
-            if stop:
-                recorder.get_logger().info(f'{stop.signal_name}: closing the bag')
-            exit_code = recorder.close()
-        return exit_code
+            return _record(recorder, executor, stop)
+        except OSError as error:
+            recorder.close_after_error(error)
+            return EXIT_FAILURE
     finally:
+        recorder.writer.release()
         recorder.destroy_node()
         executor.shutdown()
 
 
 def main(args: Optional[list] = None) -> int:
-    """Record until the scenario ends or SIGINT / SIGTERM."""
+    """Record until the scenario ends, a new run begins, or SIGINT / SIGTERM."""
     return run_node('recorder', _run, args)
 
 
