@@ -16,6 +16,13 @@ free_running: replay-style run of run04 through sim_node (real_time_factor 0),
     (both from their log stamps); drops are the messages published (the simulator's
     counts) minus those in the bag; cpu_s is each process's CPU time (start-up included).
 free_running_without_recorder: the simulator alone with the player, unpaced.
+recorder_capacity: the recorder alone, fed by a stand-in simulator (``--feed``, a
+    process of this script named sim_node) that publishes one real tick's messages
+    (serialized once, their stamps patched) as fast as the recorder's progress allows
+    (the simulator's pacing window); real_time_factor is its ticks per wall second over
+    rate_hz, cpu_per_sim_s the recorder's CPU seconds (from /proc) per sim second
+    between the first and the last tick.  With 2 cores shared by the benchmark's
+    processes the figures are noisy; compare ratios taken in one run.
 Targets: p99 jitter < 2 ms, CPU < 20 % of a core, free-running >= 50x, 0 drops.
 """
 
@@ -23,18 +30,26 @@ import argparse
 import json
 import os
 from pathlib import Path
+import signal
+import struct
+import subprocess
 import sys
 import tempfile
 import time
 
-from herald_sim.replay import NodeProcesses, ros_environment
-from herald_sim.ros.names import SIM_TOPICS
+from herald_sim.bags.replay import NodeProcesses, ros_environment
+from herald_sim.ros.interface import (
+    CLOCK_TOPIC, MARKERS_TOPIC, PROGRESS_TOPIC, SIM_TOPICS, STATE_TOPICS, STATUS_TOPIC)
 from rosbags.rosbag2 import Reader
 
 TARGETS = {'jitter_p99_ms': 2.0, 'cpu_share': 0.20, 'free_running_real_time_factor': 50.0,
            'drops': 0}
 SCENARIO = 'run04'
 START_TIMEOUT_S = 60.0
+FEED_RATE_HZ = 50.0
+FEED_WINDOW_TICKS = 50
+"""The stand-in simulator's pacing window (sim_node's PACING_WINDOW_TICKS)."""
+FEED_MARKER_EVERY, FEED_STATUS_EVERY = 5, 50
 
 
 def cpu_seconds(pid: int) -> float:
@@ -53,17 +68,29 @@ def wait_for_text(path: Path, text: str, process) -> None:
         time.sleep(0.05)
 
 
-def watch_cpu(nodes: NodeProcesses, last: str) -> dict:
-    """Sample each node's CPU time until ``last`` exits; return the last samples (s)."""
-    cpu = {}
+def watch_cpu(nodes: NodeProcesses, last: str) -> list:
+    """Sample each node's CPU time until ``last`` exits; return [(epoch s, {node: s})]."""
+    samples = []
     while nodes.processes[last].poll() is None:
+        cpu = {}
         for node, process in nodes.processes.items():
             try:
-                cpu[node] = round(cpu_seconds(process.pid), 2)
+                cpu[node] = cpu_seconds(process.pid)
             except (FileNotFoundError, ProcessLookupError, IndexError):
                 pass  # exited between the poll and the read
+        samples.append((time.time(), cpu))
         time.sleep(0.05)
-    return cpu
+    return samples
+
+
+def cpu_between(samples: list, start_s: float, end_s: float) -> dict:
+    """Return each node's CPU seconds between two instants (epoch s) of ``samples``."""
+    def at(instant: float) -> dict:
+        earlier = [cpu for when, cpu in samples if when <= instant]
+        return earlier[-1] if earlier else samples[0][1]
+
+    first, last = at(start_s), at(end_s)
+    return {node: last[node] - first.get(node, 0.0) for node in last}
 
 
 def log_time(log: Path, text: str) -> float:
@@ -123,15 +150,19 @@ def free_running(work: Path, with_recorder: bool) -> dict:
                 sys.exit(f'bench_ros: {node} failed:\n{(work / f"{name}_{node}.log").read_text()}')
         nodes.stop('sim_node')
     start_s = log_time(work / f'{name}_scenario_player.log', 'event: start')
+    end_s = (log_time(work / f'{name}_recorder.log', 'wrote') if with_recorder
+             else log_time(work / f'{name}_scenario_player.log', 'event: end'))
     sim = json.loads(stats.read_text())
     result = {'scenario': SCENARIO, 'sim_time_s': sim['sim_time_s'],
               'real_time_factor': round(sim['real_time_factor'], 1),
-              'ticks_per_s': round(sim['ticks'] / sim['running_wall_s'])}
-    result['cpu_s'] = cpu
+              'ticks_per_s': round(sim['ticks'] / sim['running_wall_s']),
+              'cpu_s': {node: round(cpu, 2) for node, cpu in cpu[-1][1].items()},
+              'cpu_per_sim_s': {node: round(cpu / sim['sim_time_s'], 4) for node, cpu
+                                in cpu_between(cpu, start_s, end_s).items()}}
     if with_recorder:
         written = bag_counts(bag)
         published = sim['published']
-        end_to_end_s = log_time(work / f'{name}_recorder.log', 'wrote') - start_s
+        end_to_end_s = end_s - start_s
         result.update({
             'end_to_end_real_time_factor': round(sim['sim_time_s'] / end_to_end_s, 1),
             'end_to_end_wall_s': round(end_to_end_s, 2),
@@ -142,12 +173,130 @@ def free_running(work: Path, with_recorder: bool) -> dict:
     return result
 
 
+def tick_messages() -> dict:
+    """Return {topic: CDR bytes} of one tick of run04, serialized once."""
+    from herald_sim.config import load_scenario
+    from herald_sim.model.simulation import Simulator
+    from herald_sim.ros.messages import SimMessages
+    from rclpy.serialization import serialize_message
+    scenario = load_scenario(SCENARIO)
+    sim = Simulator(scenario, 1.0 / FEED_RATE_HZ)
+    for _ in range(100):
+        sim.step()
+    sample = sim.sample()
+    messages = SimMessages(scenario)
+    data = {CLOCK_TOPIC: serialize_message(messages.fill_clock(0))}
+    data.update({topic: serialize_message(msg)
+                 for topic, msg in messages.fill_state(sample).items()})
+    data[MARKERS_TOPIC] = serialize_message(messages.fill_markers(0, sample))
+    counts = dict.fromkeys(('/' + t.lstrip('/') for t in SIM_TOPICS), 0)
+    data[STATUS_TOPIC] = serialize_message(messages.status(0, sample, counts,
+                                                           node_name='/sim_node'))
+    return data
+
+
+def feed(seconds: float) -> int:
+    """Be the stand-in simulator (see the module docstring); print its figures as JSON."""
+    import rclpy
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from herald_sim.ros.interface import STREAM_QOS
+    from herald_sim.ros.qos import rclpy_qos
+    from herald_sim.ros.recorder import message_class
+    from rosgraph_msgs.msg import Clock
+    rclpy.init()
+    node = rclpy.create_node('sim_node')
+    data = tick_messages()
+    publishers = {topic: node.create_publisher(message_class(msgtype), topic,
+                                               rclpy_qos(STREAM_QOS))
+                  for topic, msgtype in SIM_TOPICS.items()}
+    progress = node.create_subscription(Clock, PROGRESS_TOPIC, lambda _: None,
+                                        QoSProfile(depth=10,
+                                                   reliability=ReliabilityPolicy.RELIABLE))
+    deadline = time.monotonic() + START_TIMEOUT_S
+    while any(p.get_subscription_count() == 0 for p in publishers.values()):
+        if time.monotonic() > deadline:
+            sys.exit('bench_ros --feed: no recorder subscribed')
+        time.sleep(0.05)
+    stamped = {topic: bytearray(cdr) for topic, cdr in data.items()
+               if topic in (CLOCK_TOPIC, 'odom', 'imu', STATUS_TOPIC)}
+    period_ns = round(1e9 / FEED_RATE_HZ)
+    ticks = round(seconds * FEED_RATE_HZ)
+    written = -1
+    published = 0
+    start = time.monotonic()
+    for tick in range(ticks):
+        while tick - written > FEED_WINDOW_TICKS:
+            with progress.handle:
+                taken = progress.handle.take_message(Clock, False)
+            if taken is None:
+                time.sleep(0.0002)
+                continue
+            clock = taken[0].clock
+            written = round((clock.sec * 10**9 + clock.nanosec) / period_ns)
+        sec, nanosec = divmod(tick * period_ns, 10**9)
+        for cdr in stamped.values():
+            struct.pack_into('<iI', cdr, 4, sec, nanosec)
+        topics = [CLOCK_TOPIC, *STATE_TOPICS]
+        if tick % FEED_MARKER_EVERY == 0:
+            topics.append(MARKERS_TOPIC)
+        if tick % FEED_STATUS_EVERY == 0:
+            topics.append(STATUS_TOPIC)
+        for topic in topics:
+            cdr = stamped.get(topic)
+            publishers[topic].publish(bytes(cdr) if cdr is not None else data[topic])
+        published += len(topics)
+    wall_s = time.monotonic() - start
+    for publisher in publishers.values():
+        publisher.wait_for_all_acked()
+    print(json.dumps({'ticks': ticks, 'published': published, 'wall_s': wall_s}))
+    node.destroy_node()
+    rclpy.shutdown()
+    return 0
+
+
+def recorder_capacity(work: Path, seconds: float) -> dict:
+    """Measure how fast the recorder takes a stand-in simulator's ticks, 0 drops."""
+    bag = work / 'capacity_bag'
+    env = ros_environment()
+    with NodeProcesses(env) as nodes:
+        recorder = nodes.start('recorder', {'output': str(bag), 'topics': list(SIM_TOPICS)},
+                               work / 'capacity_recorder.log')
+        feeder = subprocess.Popen([sys.executable, __file__, '--feed', str(seconds)],
+                                  env=env, stdout=subprocess.PIPE, text=True)
+        cpu_start = None
+        while feeder.poll() is None:
+            if cpu_start is None and bag.joinpath(f'{bag.name}.mcap').exists():
+                cpu_start = cpu_seconds(recorder.pid)
+            time.sleep(0.01)
+        cpu_end = cpu_seconds(recorder.pid)
+        fed = json.loads(feeder.stdout.read())
+        time.sleep(1.0)  # everything acknowledged is taken; let it be written
+        recorder.send_signal(signal.SIGINT)
+        if nodes.wait('recorder', 30.0) != 0:
+            log = (work / 'capacity_recorder.log').read_text()
+            sys.exit(f'bench_ros: recorder failed:\n{log}')
+    written = bag_counts(bag)
+    sim_s = fed['ticks'] / FEED_RATE_HZ
+    return {'rate_hz': FEED_RATE_HZ, 'sim_time_s': sim_s,
+            'real_time_factor': round(sim_s / fed['wall_s'], 1),
+            'messages_per_s': round(fed['published'] / fed['wall_s']),
+            'cpu_per_sim_s': round((cpu_end - (cpu_start or cpu_end)) / sim_s, 4),
+            'published': fed['published'],
+            'drops': fed['published'] - sum(written[t] for t in written if t != '/tf')}
+
+
 def main() -> int:
     """Run the benchmarks and print their JSON."""
     parser = argparse.ArgumentParser(description=__doc__.strip().split('\n')[0])
     parser.add_argument('--seconds', type=float, default=20.0,
                         help='wall-clock measuring window (default 20)')
+    parser.add_argument('--feed', type=float, metavar='SIM_SECONDS',
+                        help='be the stand-in simulator of recorder_capacity (internal)')
+    parser.add_argument('--only', choices=('wall_clock', 'free_running', 'recorder_capacity'),
+                        help='run one benchmark only')
     args = parser.parse_args()
+    if args.feed:
+        return feed(args.feed)
     with tempfile.TemporaryDirectory(prefix='bench_ros_') as work:
         work = Path(work)
         report = {'wall_clock': wall_clock(work, args.seconds),
