@@ -3,7 +3,9 @@ Read a run's bag (live recorder or offline writer) back into its ``RunSeries`` a
 
 The sample times are the odom header stamps up to the first status that reports the
 run over; the last one is replaced by the model time that status gives (the capsize
-is interpolated between two ticks).  Heel, water, moments and rudder come from their
+is interpolated between two ticks).  The status is the simulator's entry (by its node
+name, ``sim_node``) in the diagnostics (``STATUS_TOPIC``: /diagnostics, or ``status``
+in bags written before diagnostics moved there); other nodes' entries are ignored.  Heel, water, moments and rudder come from their
 Float64 topics at the same sim times; position, yaw rate and speed from odom,
 converted back with ``herald_sim.ros.frames``.  The setup (and so W GM) comes from the
 bag's custom_data.  Pure rosbags: no ROS middleware needed.
@@ -18,7 +20,8 @@ from herald_sim.analysis.series import RunSeries
 from herald_sim.analysis.summary import summarise
 from herald_sim.config import ConfigError
 from herald_sim.ros import frames
-from herald_sim.ros.interface import CUSTOM_DATA_PREFIX, FLOAT_TOPICS, STATUS_TOPIC, StatusKey
+from herald_sim.ros.interface import (
+    CUSTOM_DATA_PREFIX, FLOAT_TOPICS, SIM_NODE, STATUS_TOPIC, StatusKey)
 from herald_sim.runtime.loop import CAPSIZED, ERROR, FINISHED
 from herald_sim.runtime.timeline import NANOSECONDS
 import numpy as np
@@ -52,6 +55,16 @@ def _stamp_ns(header: Any) -> int:
 
 EndStatus = Optional[Tuple[int, Dict[str, str]]]
 """The stamp and values of the first status that reports the run over, if any."""
+LEGACY_STATUS_TOPIC = 'status'
+"""Where bags written before diagnostics moved to /diagnostics hold them."""
+
+
+def simulator_status(statuses: Any, sim_node: str = SIM_NODE) -> Optional[Dict[str, str]]:
+    """Return the values of the simulator's entry of a DiagnosticArray's statuses, if any."""
+    for status in statuses:
+        if status.name.rsplit('/', 1)[-1] == sim_node:
+            return {pair.key: pair.value for pair in status.values}
+    return None
 
 
 Odometry = Dict[int, tuple]
@@ -61,6 +74,8 @@ Floats = Dict[str, Dict[int, float]]
 def _read(bag: Path, namespace: str) -> Tuple[Odometry, Floats, EndStatus]:
     """Return (odom rows by stamp, float values by topic and stamp, the end status)."""
     prefix = namespace.rstrip('/') + '/'
+    diagnostics = {topic if topic.startswith('/') else prefix + topic
+                   for topic in (STATUS_TOPIC, LEGACY_STATUS_TOPIC)}
     typestore = get_typestore(Stores.ROS2_JAZZY)
     odom: Dict[int, tuple] = {}
     floats: Dict[str, Dict[int, float]] = {topic: {} for topic in FLOAT_TOPICS}
@@ -69,7 +84,14 @@ def _read(bag: Path, namespace: str) -> Tuple[Odometry, Floats, EndStatus]:
         for connection, log_ns, raw in reader.messages():
             topic = connection.topic[len(prefix):]
             msg: Any
-            if topic in floats:
+            if connection.topic in diagnostics:
+                if end is None:
+                    msg = typestore.deserialize_cdr(raw, connection.msgtype)
+                    status = simulator_status(msg.status)
+                    if status is not None and status.get(StatusKey.STATE) in (
+                            CAPSIZED, FINISHED, ERROR):
+                        end = (_stamp_ns(msg.header), status)
+            elif topic in floats:
                 msg = typestore.deserialize_cdr(raw, connection.msgtype)
                 floats[topic][log_ns] = msg.data
             elif topic == 'odom':
@@ -80,11 +102,6 @@ def _read(bag: Path, namespace: str) -> Tuple[Odometry, Floats, EndStatus]:
                     pose.orientation.x, pose.orientation.y, pose.orientation.z,
                     pose.orientation.w, twist.linear.x, twist.linear.y, twist.linear.z,
                     twist.angular.x, twist.angular.y, twist.angular.z)
-            elif topic == STATUS_TOPIC and end is None:
-                msg = typestore.deserialize_cdr(raw, connection.msgtype)
-                status = {pair.key: pair.value for pair in msg.status[0].values}
-                if status.get(StatusKey.STATE) in (CAPSIZED, FINISHED, ERROR):
-                    end = (_stamp_ns(msg.header), status)
     return odom, floats, end
 
 
