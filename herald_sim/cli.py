@@ -128,6 +128,7 @@ def build_parser() -> argparse.ArgumentParser:
     replay.add_argument('--timeout', type=float, default=None,
                         help='wall-clock limit of the run in s (default: scenario end + 120)')
     _add_scenario_arguments(replay)
+    _add_bag_parser(sub)
     return parser
 
 
@@ -198,8 +199,41 @@ def _command_replay(args: argparse.Namespace) -> int:
                          timeout_s=args.timeout)
 
 
+# ---------------------------------------------------------------- bag tools (H-RECORDER)
+def _add_bag_parser(sub: Any) -> None:
+    bag = sub.add_parser('bag', help='bag tools: recover a bag a recorder left incomplete',
+                         description='Tools for the bags of the recorder and of run --bag.')
+    tools = bag.add_subparsers(dest='bag_command', required=True, metavar='TOOL')
+    recover = tools.add_parser(
+        'recover', help='rebuild metadata.yaml and a finished MCAP of a killed recorder',
+        description='Make a complete bag (metadata.yaml and an indexed, finished MCAP '
+                    'file) of what a killed recorder, or one stopped by a full disk, left '
+                    'in DIR: every message up to its last complete chunk.  Needs free '
+                    'space for a copy of the bag; a complete bag is left as it is.')
+    recover.add_argument('bag_dir', type=Path, metavar='DIR', help='the bag directory')
+
+
+def _command_bag(args: argparse.Namespace) -> int:
+    recover = _module('herald_sim.bags.recover', 'herald-sim bag recover')
+    try:
+        recovery = recover.recover(args.bag_dir)
+    except recover.RecoveryError as error:
+        print(f'herald-sim bag recover: error: {error}', file=sys.stderr)
+        return EXIT_FAILURE
+    if not recovery.rebuilt:
+        print(f'herald-sim bag recover: {args.bag_dir} is complete; nothing to do')
+        return EXIT_OK
+    end = ('' if recovery.end_ns is None
+           else f', the last at log time {recovery.end_ns / 1e9:.3f} s')
+    print(f'herald-sim bag recover: {args.bag_dir}: {sum(recovery.messages.values())} '
+          f'messages on {len(recovery.messages)} topics recovered{end}'
+          + (f'; the file ended in a damaged record ({recovery.stopped_at})'
+             if recovery.stopped_at else ''))
+    return EXIT_OK
+
+
 COMMANDS = {'run': _command_run, 'runs': _command_runs, 'report': _command_report,
-            'replay': _command_replay}
+            'replay': _command_replay, 'bag': _command_bag}
 
 
 def main(argv: Optional[List[str]] = None) -> int:
