@@ -5,10 +5,11 @@ The sample times are the odom header stamps up to the first status that reports 
 run over; the last one is replaced by the model time that status gives (the capsize
 is interpolated between two ticks).  The status is the simulator's entry (by its node
 name, ``sim_node``) in the diagnostics (``STATUS_TOPIC``: /diagnostics, or ``status``
-in bags written before diagnostics moved there); other nodes' entries are ignored.  Heel, water, moments and rudder come from their
-Float64 topics at the same sim times; position, yaw rate and speed from odom,
-converted back with ``herald_sim.ros.frames``.  The setup (and so W GM) comes from the
-bag's custom_data.  Pure rosbags: no ROS middleware needed.
+in bags written before diagnostics moved there); other nodes' entries are ignored.
+Heel, water, moments and rudder come from their Float64 topics at the same sim times;
+position, yaw rate and speed from odom, converted back with ``herald_sim.ros.frames``.
+The setup (and so W GM) comes from the bag's custom_data.  Pure rosbags: no ROS
+middleware needed.
 """
 
 import json
