@@ -4,8 +4,8 @@ Read a run's bag (live recorder or offline writer) back into its ``RunSeries`` a
 The sample times are the odom header stamps up to the first status that reports the
 run over; the last one is replaced by the model time that status gives (the capsize
 is interpolated between two ticks).  The status is the simulator's entry (by its node
-name, ``sim_node``) in the diagnostics (``STATUS_TOPIC``: /diagnostics, or ``status``
-in bags written before diagnostics moved there); other nodes' entries are ignored.
+name, ``sim_node``) in the diagnostics (on /diagnostics, or ``status`` in bags written
+before diagnostics moved there); other nodes' entries are ignored.
 Heel, water, moments and rudder come from their Float64 topics at the same sim times;
 position, yaw rate and speed from odom, converted back with ``herald_sim.ros.frames``.
 The setup (and so W GM) comes from the bag's custom_data.  Pure rosbags: no ROS
@@ -56,8 +56,9 @@ def _stamp_ns(header: Any) -> int:
 
 EndStatus = Optional[Tuple[int, Dict[str, str]]]
 """The stamp and values of the first status that reports the run over, if any."""
-LEGACY_STATUS_TOPIC = 'status'
-"""Where bags written before diagnostics moved to /diagnostics hold them."""
+DIAGNOSTICS_TOPICS = ('/diagnostics', STATUS_TOPIC, 'status')
+"""Where a bag may hold the simulator's diagnostics: the standard topic, the
+interface's, and ``status`` (in the namespace) of bags written before they moved."""
 
 
 def simulator_status(statuses: Any, sim_node: str = SIM_NODE) -> Optional[Dict[str, str]]:
@@ -76,7 +77,7 @@ def _read(bag: Path, namespace: str) -> Tuple[Odometry, Floats, EndStatus]:
     """Return (odom rows by stamp, float values by topic and stamp, the end status)."""
     prefix = namespace.rstrip('/') + '/'
     diagnostics = {topic if topic.startswith('/') else prefix + topic
-                   for topic in (STATUS_TOPIC, LEGACY_STATUS_TOPIC)}
+                   for topic in DIAGNOSTICS_TOPICS}
     typestore = get_typestore(Stores.ROS2_JAZZY)
     odom: Dict[int, tuple] = {}
     floats: Dict[str, Dict[int, float]] = {topic: {} for topic in FLOAT_TOPICS}
