@@ -4,7 +4,10 @@ Shared fixtures: private ROS domains, node processes, a probe node, and cached r
 pytest finds them here by name; no test imports them.
 """
 
+import os
+from pathlib import Path
 import random
+import subprocess
 import time
 from typing import Callable, Iterator
 
@@ -72,3 +75,20 @@ def probe(domain_id: int) -> Iterator[Probe]:
         yield node
     finally:
         node.close()
+
+
+SMALL_DISK_SIZE = '1500k'
+
+
+@pytest.fixture
+def small_disk(tmp_path: Path) -> Iterator[Path]:
+    """Return a small file system (a 1.5 MB tmpfs, root only), unmounted after the test."""
+    disk = tmp_path / 'disk'
+    disk.mkdir()
+    mount = ['mount', '-t', 'tmpfs', '-o', f'size={SMALL_DISK_SIZE}', 'tmpfs', str(disk)]
+    if os.geteuid() != 0 or subprocess.run(mount, capture_output=True).returncode != 0:
+        pytest.skip('mounting a tmpfs needs root (the RLIMIT_FSIZE test covers the rest)')
+    try:
+        yield disk
+    finally:
+        subprocess.run(['umount', str(disk)], check=True)

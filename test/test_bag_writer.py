@@ -6,6 +6,7 @@ writer is imitated by cutting a complete MCAP file at arbitrary offsets.
 """
 
 from collections import Counter
+import errno
 import random
 import shutil
 import struct
@@ -229,3 +230,29 @@ def test_reader_takes_the_simulators_status_by_name_on_either_topic(run02_bag, t
         again, again_series = read_bag(bag)
         assert again == summary
         assert list(again_series.time_s) == list(series.time_s)
+
+
+def test_a_full_disk_closes_the_bag_without_its_last_chunks(small_disk):
+    """ENOSPC: the open chunk and at most a few more are given up; the bag is complete."""
+    bag = small_disk / 'bag'
+    writer = BagWriter(bag)
+    writer.start()
+    writer.add_topic('/x', 'std_msgs/msg/String', [rosbags_qos(STREAM_QOS)])
+    text = 'y' * 3999
+    message = bytes(TYPESTORE.serialize_cdr(TYPESTORE.types['std_msgs/msg/String'](data=text),
+                                            'std_msgs/msg/String'))
+    step_ns = 10_000_000
+    written = 0
+    with pytest.raises(OSError) as error:
+        while True:
+            writer.write('/x', written * step_ns, message)
+            written += 1
+    assert error.value.errno == errno.ENOSPC
+    lost = writer.close_after_error()
+    got = read_all(bag)
+    assert len(got) == written + 1 - lost  # the message being written when it failed too
+    per_chunk = CHUNK_SPAN_S * NS / step_ns + 1
+    assert lost <= 4 * per_chunk
+    assert [ns for _, ns, _ in got] == [i * step_ns for i in range(len(got))]
+    assert all(msg.data == text for _, _, msg in got)
+    assert mcap_summary(bag).statistics.message_count == len(got)

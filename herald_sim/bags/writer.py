@@ -16,6 +16,7 @@ counts the messages written per topic and writes ``/tf`` beside each odometry me
 when asked.
 """
 
+import errno
 import json
 import os
 from pathlib import Path
@@ -47,6 +48,10 @@ CHUNK_SPAN_S = 0.5
 """A chunk ends once its messages span this much log (sim) time."""
 CHUNK_AGE_S = 0.5
 """``BagWriter.flush_due`` ends a chunk open this long in wall time."""
+CLOSE_ATTEMPTS = 4
+"""Attempts to close a bag on a full disk, each giving back the last chunk (0.5 s)."""
+NO_ROOM = (errno.ENOSPC, errno.EDQUOT, errno.EFBIG)
+"""Write errors that giving back chunks can make room for: disk, quota, file size."""
 HERALD_METADATA = 'herald_sim'
 """Name of the MCAP metadata record that holds the custom_data as soon as it is known
 (metadata.yaml is written at the end only; a recovery reads it from there)."""
@@ -118,8 +123,8 @@ class ChunkedMcap:
         self._metadata_indexes: List[MetadataIndex] = []
         self.counts: Dict[int, int] = {}
         """Messages per channel id in the chunks written."""
-        self.start_ns: Optional[int] = None
-        self.end_ns = 0
+        self._chunk_counts: List[Dict[int, int]] = []
+        """Messages per channel id of each chunk written."""
         self.finished = False
         """Whether the summary and footer are written (the MCAP file is complete)."""
         self._new_chunk()
@@ -152,11 +157,21 @@ class ChunkedMcap:
         self.write_message(connection.id, timestamp, data)
 
     def close(self, version: int, metadata: str) -> None:
-        """End the open chunk, write rosbag2's metadata record, the summary and the footer."""
+        """
+        End the open chunk, write rosbag2's metadata record, the summary and the footer.
+
+        The file stays open (``abort`` closes it): after ``give_back_chunk`` it may be
+        called again, when metadata.yaml did not fit on the disk.
+        """
         self.end_chunk()
-        self.add_metadata('rosbag2', {'serialized_metadata': metadata})
-        self._append(self._summary())
-        self._file.close()
+        record = _records(Metadata(name='rosbag2', metadata={'serialized_metadata': metadata}))
+        self._metadata_indexes.append(MetadataIndex(offset=self.end_offset, length=len(record),
+                                                    name='rosbag2'))
+        try:
+            self._append(record + self._summary(len(record)))
+        except OSError:
+            self._metadata_indexes.pop()
+            raise
         self.finished = True
 
     def abort(self) -> None:
@@ -219,12 +234,39 @@ class ChunkedMcap:
             message_index_offsets=index_offsets, message_index_length=offset - start - len(record),
             compression=self.compression, compressed_size=len(payload),
             uncompressed_size=len(data)))
-        for channel_id, flat in self._index.items():
-            self.counts[channel_id] += len(flat) // 2
-        self.start_ns = (self._first_ns if self.start_ns is None
-                         else min(self.start_ns, self._first_ns))
-        self.end_ns = max(self.end_ns, self._last_ns)
+        counts = {channel_id: len(flat) // 2 for channel_id, flat in self._index.items()}
+        self._chunk_counts.append(counts)
+        for channel_id, count in counts.items():
+            self.counts[channel_id] += count
         self._new_chunk()
+
+    @property
+    def start_ns(self) -> Optional[int]:
+        """Return the earliest log time in the chunks written (None if there are none)."""
+        return min((c.message_start_time for c in self._chunk_indexes), default=None)
+
+    @property
+    def end_ns(self) -> int:
+        """Return the latest log time in the chunks written (0 if there are none)."""
+        return max((c.message_end_time for c in self._chunk_indexes), default=0)
+
+    def counts_total(self) -> int:
+        """Return the messages in the chunks written."""
+        return sum(self.counts.values())
+
+    def give_back_chunk(self) -> int:
+        """Remove the last chunk written (room for the summary); return its message count."""
+        if not self._chunk_indexes:
+            return 0
+        self.end_offset = self._chunk_indexes.pop().chunk_start_offset
+        self.truncate()  # the summary too, if it was written
+        self.finished = False
+        self._metadata_indexes = [m for m in self._metadata_indexes
+                                  if m.offset < self.end_offset]
+        counts = self._chunk_counts.pop()
+        for channel_id, count in counts.items():
+            self.counts[channel_id] -= count
+        return sum(counts.values())
 
     def drop_chunk(self) -> int:
         """Forget the open chunk (after a failed write); return its message count."""
@@ -266,10 +308,10 @@ class ChunkedMcap:
         except (OSError, ValueError):
             pass  # the file stays as it is; a recovery stops at the broken record
 
-    def _summary(self) -> bytes:
-        """Return the data end, summary, summary offsets and footer records."""
+    def _summary(self, after: int) -> bytes:
+        """Return the data end, summary, summary offsets and footer, ``after`` bytes on."""
         data_end = _records(DataEnd(data_section_crc=0))
-        summary_start = self.end_offset + len(data_end)
+        summary_start = self.end_offset + after + len(data_end)
         statistics = Statistics(
             message_count=sum(self.counts.values()), schema_count=len(self._schemas),
             channel_count=len(self._channels), attachment_count=0,
@@ -415,34 +457,41 @@ class BagWriter:
             self.counts[names[channel_id]] = count
         self._writer.close()
         self._closed = True
+        storage.abort()
 
     def close_after_error(self) -> int:
         """
         Close what can be closed after a failed write; return the messages lost.
 
         The chunk being filled is dropped and the file cut back to its last complete
-        chunk; then the summary and metadata.yaml are tried (a full disk may still
-        take them).  If they fail too, the file stays as complete chunks for
+        chunk; then the summary and metadata.yaml are tried.  Out of room (``NO_ROOM``)
+        up to ``CLOSE_ATTEMPTS`` - 1 more of the last chunks are given back for them.
+        If that fails too, the file stays as complete chunks for
         ``herald-sim bag recover``.
 
-        :raises OSError: the error of the second attempt, if it failed.
+        :raises OSError: the error of the last attempt, if it failed.
         """
         storage = self._storage
         if storage is None or self._closed:
             return 0
-        if storage.finished:  # only metadata.yaml failed: nothing more can be done here
-            self._closed = True
-            raise OSError(f'{self._writer.metapath}: not written')
         lost = storage.drop_chunk()
         storage.truncate()
-        try:
-            self.close()
-        except OSError:
-            self._closed = True
-            storage.truncate()
-            storage.abort()
-            raise
-        return lost
+        attempts = CLOSE_ATTEMPTS
+        while True:
+            try:
+                self._writer.storage = storage  # rosbags forgets it once it closed it
+                self.close()
+                return lost
+            except OSError as error:
+                self._writer.metapath.with_suffix('.yaml.tmp').unlink(missing_ok=True)
+                attempts -= 1
+                if error.errno not in NO_ROOM or not attempts or not storage.counts_total():
+                    self._closed = True
+                    if not storage.finished:
+                        storage.truncate()
+                    storage.abort()
+                    raise
+                lost += storage.give_back_chunk()
 
     def __enter__(self) -> 'BagWriter':
         self.start()

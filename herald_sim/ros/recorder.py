@@ -18,7 +18,8 @@ held until a /clock published after it has arrived, or until it is ``SKEW_S`` ol
 different topics arrive out of order under load.  The log time of a message is sim
 time: its header stamp, or else the stamp of the last /clock published before it.
 After each batch the newest sim time written goes out on recorder/progress, which
-paces the simulator.  A diagnostics message identical to the last one written (same
+paces the simulator.  The simulator's entry of the diagnostics is the one that counts
+its /clock messages.  A diagnostics message identical to the last one written (same
 stamp, same count of published diagnostics: the simulator repeats its last one while
 paused) is written once; the simulator's diagnostics from before the first /clock
 recorded are not written (the run's first tick reports afresh).  The bag is written in
@@ -32,8 +33,8 @@ It ends, closing the bag, with exit code:
 - 1 if the bag holds fewer messages than the simulator published since the first
   diagnostics recorded, if the simulator is dead (no diagnostics and no /clock for
   ``dead_timeout_s`` of wall time; a paused simulator repeats its diagnostics), or if
-  the bag cannot be written (a full disk: it then keeps what it can, see
-  ``herald-sim bag recover``);
+  the bag cannot be written (a full disk: the bag is closed without its last chunks,
+  or left for ``herald-sim bag recover``);
 - 2 on bad parameters, an existing ``output`` among them;
 - 3 when a new run begins (the ``run`` counter of the diagnostics changes, /clock
   jumps back, or a second publisher of the simulator's topics appears): the bag holds
@@ -56,7 +57,8 @@ from herald_sim.bags.writer import BagExistsError, BagWriter, custom_data
 from herald_sim.config import ConfigError, load_scenario, scenario_setup
 from herald_sim.ros.interface import (
     CLOCK_TOPIC, COMPRESSIONS, EVENTS_TOPIC, HERALD_NODES, PROGRESS_QOS, PROGRESS_TOPIC,
-    published_counts, RECORDED_TOPICS, ROSOUT_TOPIC, STATUS_TOPIC, StatusKey, TF_TOPIC)
+    published_counts, RECORDED_TOPICS, ROSOUT_TOPIC, SIM_TOPICS, STATUS_TOPIC, StatusKey,
+    TF_TOPIC)
 from herald_sim.ros.node_main import (
     declare_parameters, DOUBLE, EXIT_FAILURE, EXIT_OK, NodeError, parameter_error, read_once,
     run_node, StopRequest, STRING, STRINGS)
@@ -100,7 +102,8 @@ Status = Tuple[int, Dict[str, str]]
 
 PARAMETERS = {
     'output': ('', read_once(STRING, 'bag directory to create (must not exist)')),
-    'topics': (RECORDED_TOPICS, read_once(STRINGS, 'topics to record')),
+    'topics': ([*RECORDED_TOPICS, ROSOUT_TOPIC], read_once(
+        STRINGS, "topics to record (of /rosout only the herald nodes' entries)")),
     'compression': ('none', read_once(STRING, 'MCAP chunk compression',
                                       additional_constraints='none or zstd')),
     'scenario': ('', read_once(
@@ -203,7 +206,7 @@ class Feed:
     stamp: str
     """CLOCK, HEADER or CLOCK_TIME."""
     single_publisher: bool
-    """One publisher only (the simulator's): its sequence numbers are checked."""
+    """One of the simulator's topics with one publisher: sequence numbers are checked."""
     last_sequence: Optional[int] = None
 
 
@@ -244,8 +247,8 @@ class Recorder(Node):
         self.sim_counts: Dict[str, int] = {}
         """The 'published' counts of the simulator's last diagnostics."""
         self.sim_time = SimTimeLog()
-        self.sim_names: Tuple[str, ...] = ()
-        """Names the simulator's diagnostics status may carry."""
+        self._clock_count_key = StatusKey.PUBLISHED_PREFIX + self.clock_topic
+        """The key that marks the simulator's entry of a diagnostics message."""
         self.feeds: List[Feed] = []
         self.pending: List[tuple] = []
         """(published ns, arrival number, feed, CDR data, decoded status) not yet written."""
@@ -310,11 +313,6 @@ class Recorder(Node):
             raise NodeError(f'{len(clocks)} publishers of {self.clock_topic} (nodes '
                             + ', '.join(sorted({c.node_name for c in clocks}))
                             + '): more than one simulator; nothing recorded')
-        if clocks:
-            namespace = clocks[0].node_namespace.rstrip('/')
-            self.sim_names = (f'{namespace}/{clocks[0].node_name}', clocks[0].node_name)
-        if ROSOUT_TOPIC in types and ROSOUT_TOPIC not in found:
-            found[ROSOUT_TOPIC] = types[ROSOUT_TOPIC]
         return {topic: names[0] for topic, names in found.items()}
 
     def start(self, types: Dict[str, str]) -> None:
@@ -324,8 +322,8 @@ class Recorder(Node):
         self.writer.start()
         if self.custom_data:
             self.writer.set_custom_data(self.custom_data)
-        clocks = self.get_publishers_info_by_topic(self.clock_topic)
-        simulator = clocks[0] if clocks else None
+        simulator_topics = {self.resolve_topic_name(topic) for topic in SIM_TOPICS}
+        simulator_topics.discard(self.status_topic)  # the player may publish there too
         for topic, msgtype in types.items():
             publishers = self.get_publishers_info_by_topic(topic)
             offered = [info.qos_profile for info in publishers]
@@ -337,11 +335,8 @@ class Recorder(Node):
                 stamp = HEADER
             else:
                 stamp = CLOCK_TIME
-            from_simulator = simulator is not None and all(
-                (info.node_name, info.node_namespace) == (simulator.node_name,
-                                                          simulator.node_namespace)
-                for info in publishers)
-            feed = Feed(topic, None, stamp, from_simulator)  # type: ignore[arg-type]
+            single = topic in simulator_topics and len(publishers) == 1
+            feed = Feed(topic, None, stamp, single)  # type: ignore[arg-type]
             feed.subscription = self.create_subscription(
                 cls, topic, functools.partial(self._on_message, feed),
                 subscription_qos(offered), raw=True)
@@ -430,8 +425,9 @@ class Recorder(Node):
         """Return the stamp and values of the simulator's status in diagnostics, if any."""
         array = deserialize_message(data, DiagnosticArray)
         for status in array.status:
-            if status.name in self.sim_names or not self.sim_names:
-                return cdr_stamp_ns(data), {pair.key: pair.value for pair in status.values}
+            values = {pair.key: pair.value for pair in status.values}
+            if self._clock_count_key in values:  # it counts the clocks: the simulator's
+                return cdr_stamp_ns(data), values
         return None
 
     def _status_key(self, status: Status) -> tuple:

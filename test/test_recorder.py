@@ -1,0 +1,444 @@
+"""
+The recorder node against a stand-in simulator (this process) and against sim_node.
+
+The stand-in publishes /clock and diagnostics exactly as a test needs (repeats, a
+reset, a second publisher, silence); the recorder runs as a real process; its bags
+are read with rosbags and its exit codes are the documented ones.  Tests needing
+H-NODES' sim_node (diagnostics on /diagnostics, repeated while paused, the run
+counter) are skipped while STATUS_TOPIC is still the old ``status``.
+"""
+
+import os
+from pathlib import Path
+import random
+import signal
+import subprocess
+import sys
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from herald_sim.bags.replay import NodeProcesses
+from herald_sim.ros.interface import (
+    CLOCK_TOPIC, PROGRESS_TOPIC, QosProfile, SIM_TOPICS, STATUS_TOPIC, StatusKey, STREAM_QOS)
+from herald_sim.ros.qos import rclpy_qos
+import pytest
+import rclpy
+from rclpy.time import Time
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import get_typestore, Stores
+from rosgraph_msgs.msg import Clock
+from std_srvs.srv import Trigger
+import yaml
+
+pytestmark = pytest.mark.slow
+
+EXIT_OK, EXIT_FAILURE, EXIT_BAD_PARAMETERS, EXIT_NEW_RUN = 0, 1, 2, 3
+TICK_NS = 20_000_000
+NS = 10**9
+DIAGNOSTICS = '/' + STATUS_TOPIC.lstrip('/')
+LATCHED = QosProfile(depth=1, transient_local=True)
+"""The diagnostics' QoS of the contract: reliable, transient local, depth 1."""
+EXIT_TIMEOUT_S = 20.0
+needs_nodes_branch = pytest.mark.skipif(
+    STATUS_TOPIC != '/diagnostics',
+    reason="needs H-NODES' sim_node: diagnostics on /diagnostics, repeated while paused")
+
+
+def read_bag(bag: Path) -> dict:
+    """Return {topic: [(log ns, decoded message)]} of a bag read with rosbags."""
+    messages: dict = {}
+    with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        for connection, log_ns, raw in reader.messages():
+            messages.setdefault(connection.topic, []).append(
+                (log_ns, reader.deserialize(raw, connection.msgtype)))
+    return messages
+
+
+def stamp_ns(stamp) -> int:
+    """Return a builtin_interfaces/Time in ns."""
+    return stamp.sec * NS + stamp.nanosec
+
+
+class StandIn:
+    """A stand-in simulator: a node named sim_node that publishes what a test says."""
+
+    def __init__(self, probe, name: str = 'sim_node') -> None:
+        self.probe = probe
+        self.node = rclpy.create_node(name, context=probe.context)
+        self.clock = self.node.create_publisher(Clock, CLOCK_TOPIC, rclpy_qos(STREAM_QOS))
+        self.diagnostics = self.node.create_publisher(DiagnosticArray, STATUS_TOPIC,
+                                                      rclpy_qos(LATCHED))
+        self.clocks_published = 0
+        self.statuses_published = 0
+        self._last_status = DiagnosticArray()
+
+    def wait_for_recorder(self) -> None:
+        """Wait until the recorder subscribed to both topics."""
+        self.probe.spin_until(lambda: self.clock.get_subscription_count() > 0
+                              and self.diagnostics.get_subscription_count() > 0,
+                              timeout_s=30.0, what='the recorder')
+
+    def tick(self, stamp: int) -> None:
+        """Publish a clock."""
+        self.clock.publish(Clock(clock=Time(nanoseconds=stamp).to_msg()))
+        self.clocks_published += 1
+
+    def status(self, stamp: int, run: int = 1) -> None:
+        """Publish diagnostics at ``stamp``."""
+        self.statuses_published += 1
+        values = {StatusKey.RUN: str(run), StatusKey.STATE: 'running',
+                  f'{StatusKey.PUBLISHED_PREFIX}{CLOCK_TOPIC}': str(self.clocks_published),
+                  f'{StatusKey.PUBLISHED_PREFIX}{DIAGNOSTICS}': str(self.statuses_published)}
+        array = DiagnosticArray()
+        array.header.stamp = Time(nanoseconds=stamp).to_msg()
+        array.status = [DiagnosticStatus(name=self.node.get_fully_qualified_name(),
+                                         values=[KeyValue(key=k, value=v)
+                                                 for k, v in values.items()])]
+        self.diagnostics.publish(array)
+        self._last_status = array
+
+    def repeat(self) -> None:
+        """Publish the last diagnostics again, unchanged (as a paused simulator does)."""
+        self.diagnostics.publish(self._last_status)
+
+    def run(self, first: int, ticks: int, run: int = 1, period_s: float = 0.002) -> None:
+        """Publish ticks ``first`` ... with a status every 50, paced ``period_s`` apart."""
+        for tick in range(first, first + ticks):
+            self.tick(tick * TICK_NS)
+            if tick % 50 == 0:
+                self.status(tick * TICK_NS, run)
+            time.sleep(period_s)
+
+
+def start_recorder(nodes: NodeProcesses, tmp_path: Path, name: str = 'recorder', **params):
+    """Start a recorder of /clock and the diagnostics into tmp_path/bag; return it."""
+    parameters = {'output': str(tmp_path / 'bag'), 'topics': [CLOCK_TOPIC, STATUS_TOPIC],
+                  **params}
+    return nodes.start('recorder', parameters, tmp_path / f'{name}.log'), tmp_path / 'bag'
+
+
+def exit_code(process, timeout_s: float = EXIT_TIMEOUT_S):
+    """Return a process's exit code (None if it still runs after ``timeout_s``)."""
+    try:
+        return process.wait(timeout_s)
+    except subprocess.TimeoutExpired:
+        return None
+
+
+def clock_stamps(messages: dict) -> list:
+    """Return the stamps of the /clock messages of a decoded bag."""
+    return [stamp_ns(msg.clock) for _, msg in messages.get(CLOCK_TOPIC, [])]
+
+
+def test_a_repeated_diagnostics_message_is_written_once(nodes, probe, tmp_path):
+    """The simulator repeats its last diagnostics while paused: the bag has each once."""
+    sim = StandIn(probe)
+    recorder, bag = start_recorder(nodes, tmp_path)
+    sim.wait_for_recorder()
+    for second in range(3):
+        sim.run(50 * second, 50)
+        for _ in range(4):  # paused: the same message again
+            sim.repeat()
+            time.sleep(0.05)
+    time.sleep(1.0)
+    recorder.send_signal(signal.SIGINT)
+    assert exit_code(recorder) == EXIT_OK
+    messages = read_bag(bag)
+    stamps = [stamp_ns(msg.header.stamp) for _, msg in messages[DIAGNOSTICS]]
+    assert stamps == [0, NS, 2 * NS]
+    assert clock_stamps(messages) == [tick * TICK_NS for tick in range(150)]
+
+
+def test_clock_going_back_ends_the_bag_before_the_new_run(nodes, probe, tmp_path):
+    """A reset (/clock back to 0) stops the recorder, exit 3, with the whole first run."""
+    sim = StandIn(probe)
+    recorder, bag = start_recorder(nodes, tmp_path)
+    sim.wait_for_recorder()
+    sim.run(0, 120)
+    sim.run(0, 60, run=2)  # the reset: a new run from t = 0
+    assert exit_code(recorder) == EXIT_NEW_RUN
+    messages = read_bag(bag)
+    assert clock_stamps(messages) == [tick * TICK_NS for tick in range(120)]
+    assert {msg.status[0].values[0].value for _, msg in messages[DIAGNOSTICS]} == {'1'}
+    assert len(messages[DIAGNOSTICS]) == 3  # at 0, 1 and 2 s
+
+
+def test_a_new_run_counter_ends_the_bag(nodes, probe, tmp_path):
+    """Diagnostics of another run (the run counter changed) stop the recorder, exit 3."""
+    sim = StandIn(probe)
+    recorder, bag = start_recorder(nodes, tmp_path)
+    sim.wait_for_recorder()
+    sim.run(0, 120)
+    sim.clocks_published = 0  # a reload to a later time origin: clock goes on forward
+    sim.run(1000, 60, run=2)
+    assert exit_code(recorder) == EXIT_NEW_RUN
+    messages = read_bag(bag)
+    stamps = clock_stamps(messages)
+    assert stamps[:120] == [tick * TICK_NS for tick in range(120)]
+    assert len(stamps) <= 121  # at most the new run's first clock, before its diagnostics
+    assert {msg.status[0].values[0].value for _, msg in messages[DIAGNOSTICS]} == {'1'}
+
+
+def test_a_second_clock_publisher_ends_the_bag(nodes, probe, tmp_path):
+    """A second simulator on the same names stops the recorder, exit 3, without its data."""
+    sim = StandIn(probe)
+    recorder, bag = start_recorder(nodes, tmp_path)
+    sim.wait_for_recorder()
+    sim.run(0, 100)
+    second = StandIn(probe)  # the same node name, a second writer
+    second.wait_for_recorder()
+    for tick in range(60):
+        second.tick(5000 * TICK_NS + tick * TICK_NS)  # ahead of the first: no jump back
+        sim.tick((100 + tick) * TICK_NS)
+        time.sleep(0.002)
+    assert exit_code(recorder) == EXIT_NEW_RUN
+    stamps = clock_stamps(read_bag(bag))
+    assert stamps[:100] == [tick * TICK_NS for tick in range(100)]
+    assert max(stamps) < 5000 * TICK_NS
+    second.node.destroy_node()
+
+
+def test_a_dead_simulator_closes_the_bag_with_exit_1(nodes, probe, tmp_path):
+    """No diagnostics and no clock for dead_timeout_s: the bag is closed, complete, exit 1."""
+    sim = StandIn(probe)
+    recorder, bag = start_recorder(nodes, tmp_path, dead_timeout_s=1.5)
+    sim.wait_for_recorder()
+    sim.run(0, 100)
+    silent_since = time.monotonic()
+    assert exit_code(recorder) == EXIT_FAILURE
+    assert time.monotonic() - silent_since >= 1.5
+    messages = read_bag(bag)
+    assert clock_stamps(messages) == [tick * TICK_NS for tick in range(100)]
+    info = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert info['message_count'] == 100 + 2
+
+
+def test_a_paused_simulator_repeating_its_diagnostics_is_not_dead(nodes, probe, tmp_path):
+    """Diagnostics repeated at 2 Hz keep the recorder going past dead_timeout_s."""
+    sim = StandIn(probe)
+    recorder, bag = start_recorder(nodes, tmp_path, dead_timeout_s=1.0)
+    sim.wait_for_recorder()
+    sim.run(0, 51)
+    for _ in range(8):  # 4 s paused
+        time.sleep(0.5)
+        sim.repeat()
+    assert recorder.poll() is None
+    recorder.send_signal(signal.SIGINT)
+    assert exit_code(recorder) == EXIT_OK
+    assert len(read_bag(bag)[DIAGNOSTICS]) == 2
+
+
+def test_a_second_recorder_of_one_output_fails_before_discovery(nodes, tmp_path):
+    """The second recorder of a bag directory exits 2 at once; the first goes on."""
+    first, bag = start_recorder(nodes, tmp_path, 'first', discovery_timeout_s=60.0)
+    deadline = time.monotonic() + 30.0
+    while not bag.is_dir():
+        assert first.poll() is None and time.monotonic() < deadline
+        time.sleep(0.05)
+    started = time.monotonic()
+    with NodeProcesses(nodes.env) as others:
+        second, _ = start_recorder(others, tmp_path, 'second')
+        assert exit_code(second) == EXIT_BAD_PARAMETERS
+    assert time.monotonic() - started < 30.0  # well before the first's discovery timeout
+    assert first.poll() is None
+    assert list(bag.iterdir()) == []  # the second wrote nothing into the first's bag
+    first.send_signal(signal.SIGINT)
+    assert exit_code(first) == EXIT_OK
+    assert not bag.exists()  # nothing recorded: the first gave its claim up
+
+
+def test_rosout_entries_of_the_herald_nodes_only(nodes, probe, tmp_path):
+    """/rosout entries of sim_node (and the recorder) are recorded, other nodes' not."""
+    sim = StandIn(probe)
+    recorder, bag = start_recorder(nodes, tmp_path,
+                                   topics=[CLOCK_TOPIC, STATUS_TOPIC, '/rosout'])
+    sim.wait_for_recorder()
+    sim.run(0, 20)
+    for i in range(3):
+        sim.node.get_logger().info(f'stand-in line {i}')
+        probe.node.get_logger().info(f'probe line {i}')
+    sim.run(20, 30)
+    time.sleep(1.0)
+    recorder.send_signal(signal.SIGINT)
+    assert exit_code(recorder) == EXIT_OK
+    entries = [(log.name, log.msg) for _, log in read_bag(bag)['/rosout']]
+    assert [msg for name, msg in entries if name == 'sim_node'] == [
+        f'stand-in line {i}' for i in range(3)]
+    assert {name for name, _ in entries} <= {'sim_node', 'recorder'}
+
+
+# ---------------------------------------------------------------- with sim_node
+
+def start_sim_and_recorder(nodes, tmp_path, probe, **recorder_params):
+    """Start sim_node (5x real time) and a recorder of its topics; wait until it records."""
+    nodes.start('sim_node', {'scenario': 'run04', 'real_time_factor': 5.0,
+                             'overrides': ['t_end_s=600']}, tmp_path / 'sim_node.log')
+    recorder, bag = start_recorder(nodes, tmp_path, topics=list(SIM_TOPICS),
+                                   **recorder_params)
+    clocks = []
+    probe.node.create_subscription(Clock, CLOCK_TOPIC, clocks.append,
+                                   rclpy_qos(QosProfile(depth=1000)))
+    probe.spin_until(lambda: len(clocks) > 50 and (bag / 'bag.mcap').exists(),
+                     timeout_s=30.0, what='sim_node and the recorder')
+    return recorder, bag, clocks
+
+
+def assert_whole_ticks(messages: dict) -> list:
+    """Assert the bag holds whole ticks of one run, one after the other; return stamps."""
+    stamps = clock_stamps(messages)
+    assert len(stamps) > 20
+    assert all(b - a == TICK_NS for a, b in zip(stamps, stamps[1:]))
+    odom = [stamp_ns(msg.header.stamp) for _, msg in messages['/odom']]
+    assert odom == stamps or odom == stamps[:-1]  # the last tick may be cut after its clock
+    return stamps
+
+
+def test_a_reset_of_sim_node_ends_the_bag_with_the_run_before(nodes, probe, tmp_path):
+    """Reset while recording: exit 3, the bag holds whole ticks up to the reset, once."""
+    recorder, bag, clocks = start_sim_and_recorder(nodes, tmp_path, probe)
+    reset = probe.node.create_client(Trigger, 'reset')
+    probe.spin_until(lambda: len(clocks) > 150, what='3 s of sim time')
+    reached_ns = stamp_ns(clocks[-1].clock)
+    assert probe.call(reset, Trigger.Request()).success
+    assert exit_code(recorder) == EXIT_NEW_RUN
+    stamps = assert_whole_ticks(read_bag(bag))
+    assert stamps[-1] >= reached_ns
+
+
+def test_a_second_sim_node_ends_the_bag(nodes, probe, tmp_path):
+    """A second sim_node on the same names: exit 3, nothing of it in the bag."""
+    recorder, bag, clocks = start_sim_and_recorder(nodes, tmp_path, probe)
+    probe.spin_until(lambda: len(clocks) > 100, what='2 s of sim time')
+    with NodeProcesses(nodes.env) as second:
+        second.start('sim_node', {'scenario': 'run04', 'real_time_factor': 5.0},
+                     tmp_path / 'second_sim_node.log')
+        assert exit_code(recorder) == EXIT_NEW_RUN
+    assert_whole_ticks(read_bag(bag))
+
+
+def test_a_killed_sim_node_ends_the_recording_with_exit_1(nodes, probe, tmp_path):
+    """sim_node killed: after dead_timeout_s the recorder closes a complete bag, exit 1."""
+    recorder, bag, clocks = start_sim_and_recorder(nodes, tmp_path, probe, dead_timeout_s=2.0)
+    nodes.processes['sim_node'].kill()
+    assert exit_code(recorder) == EXIT_FAILURE
+    assert_whole_ticks(read_bag(bag))
+
+
+@needs_nodes_branch
+def test_sim_node_paused_is_alive_and_its_repeats_are_written_once(nodes, probe, tmp_path):
+    """Paused, sim_node repeats its diagnostics: the recorder goes on and writes each once."""
+    recorder, bag, _ = start_sim_and_recorder(nodes, tmp_path, probe, dead_timeout_s=1.5)
+    from std_srvs.srv import SetBool
+    pause = probe.node.create_client(SetBool, 'pause')
+    assert probe.call(pause, SetBool.Request(data=True)).success
+    time.sleep(4.0)
+    assert recorder.poll() is None
+    assert probe.call(pause, SetBool.Request(data=False)).success
+    time.sleep(1.0)
+    recorder.send_signal(signal.SIGINT)
+    assert exit_code(recorder) == EXIT_OK
+    messages = read_bag(bag)
+    stamps = [stamp_ns(msg.header.stamp) for _, msg in messages[DIAGNOSTICS]]
+    counts = [msg.status[0].values for _, msg in messages[DIAGNOSTICS]]
+    assert len(set(zip(stamps, map(str, counts)))) == len(stamps)
+
+
+# ---------------------------------------------------------------- crashes, full disks
+
+def test_sigkilled_recorder_loses_at_most_the_last_second(nodes, probe, tmp_path):
+    """
+    SIGKILL at random moments; ``herald-sim bag recover``; >= 99 % of the ticks before.
+
+    What the recorder had written is what it announced on recorder/progress (the probe
+    notes when); the recovered bag must hold every tick up to the last second before
+    the kill, of sim time or of wall time, whichever is less.
+    """
+    nodes.start('sim_node', {'scenario': 'run04', 'real_time_factor': 2.0,
+                             'overrides': ['t_end_s=600']}, tmp_path / 'sim_node.log')
+    progress = []  # (wall s, stamp ns) of the recorder's progress
+    probe.node.create_subscription(
+        Clock, PROGRESS_TOPIC,
+        lambda msg: progress.append((time.monotonic(), stamp_ns(msg.clock))),
+        rclpy_qos(QosProfile(depth=1000)))
+    rng = random.Random()
+    for kill in range(3):
+        bag = tmp_path / f'bag{kill}'
+        progress.clear()
+        with NodeProcesses(nodes.env) as recorders:
+            recorder = recorders.start('recorder', {'output': str(bag),
+                                                    'topics': list(SIM_TOPICS)},
+                                       tmp_path / f'recorder{kill}.log')
+            probe.spin_until(lambda: len(progress) > 1, timeout_s=30.0, what='the recorder')
+            until = time.monotonic() + rng.uniform(1.5, 3.0)
+            probe.spin_until(lambda: time.monotonic() > until, timeout_s=10.0)
+            recorder.kill()
+            killed_at = time.monotonic()
+            recorder.wait()
+        assert not (bag / 'metadata.yaml').exists()
+        result = subprocess.run([sys.executable, '-m', 'herald_sim', 'bag', 'recover', str(bag)],
+                                capture_output=True, text=True, timeout=60)
+        assert result.returncode == 0, result.stderr
+        written = [stamp for wall, stamp in progress if wall <= killed_at]
+        second_ago = [stamp for wall, stamp in progress if wall <= killed_at - 1.0]
+        guard_ns = max(written[-1] - NS, second_ago[-1] if second_ago else 0)
+        expected = range(written[0], guard_ns + 1, TICK_NS)
+        messages = read_bag(bag)
+        assert len(expected) > 25
+        for topic in (CLOCK_TOPIC, '/odom'):
+            if topic == CLOCK_TOPIC:
+                stamps = set(clock_stamps(messages))
+            else:
+                stamps = {stamp_ns(msg.header.stamp) for _, msg in messages[topic]}
+            assert len(stamps.intersection(expected)) >= 0.99 * len(expected)
+
+
+def assert_closed_what_it_could(bag: Path) -> None:
+    """Assert a bag stopped by a full disk is complete, but for its last seconds."""
+    assert (bag / 'metadata.yaml').is_file()
+    assert_whole_ticks(read_bag(bag))
+
+
+def test_a_full_disk_stops_the_recorder_with_exit_1_and_a_readable_bag(
+        nodes, probe, tmp_path, small_disk):
+    """ENOSPC: the recorder closes the bag without its last chunks and exits 1."""
+    nodes.start('sim_node', {'scenario': 'run04', 'real_time_factor': 10.0,
+                             'overrides': ['t_end_s=600']}, tmp_path / 'sim_node.log')
+    log = tmp_path / 'recorder.log'
+    recorder = nodes.start('recorder', {'output': str(small_disk / 'bag'),
+                                        'topics': list(SIM_TOPICS)}, log)
+    assert exit_code(recorder, 60.0) == EXIT_FAILURE
+    assert 'Traceback' not in log.read_text()
+    assert_closed_what_it_could(small_disk / 'bag')
+
+
+def test_a_write_error_stops_the_recorder_with_exit_1_and_a_readable_bag(nodes, tmp_path):
+    """A file size limit (RLIMIT_FSIZE: EFBIG, as a full disk fails a write) likewise."""
+    nodes.start('sim_node', {'scenario': 'run04', 'real_time_factor': 10.0,
+                             'overrides': ['t_end_s=600']}, tmp_path / 'sim_node.log')
+    parameters = tmp_path / 'recorder.yaml'
+    bag = tmp_path / 'bag'
+    parameters.write_text(yaml.safe_dump({'recorder': {'ros__parameters': {
+        'output': str(bag), 'topics': list(SIM_TOPICS)}}}))
+    with open(tmp_path / 'recorder.log', 'w') as log:
+        recorder = subprocess.Popen(
+            ['prlimit', f'--fsize={1_500_000}', sys.executable, '-m', 'herald_sim.ros.recorder',
+             '--ros-args', '--params-file', str(parameters)],
+            env=nodes.env, stdout=log, stderr=subprocess.STDOUT)
+    try:
+        assert exit_code(recorder, 60.0) == EXIT_FAILURE
+    finally:
+        if recorder.poll() is None:
+            recorder.kill()
+    assert 'Traceback' not in (tmp_path / 'recorder.log').read_text()
+    assert (bag / 'bag.mcap').stat().st_size <= 1_500_000
+    assert_closed_what_it_could(bag)
+
+
+def test_replay_reports_a_recorder_stopped_by_a_full_disk(domain_id, small_disk):
+    """herald-sim replay onto a full disk exits non-zero."""
+    result = subprocess.run(
+        [sys.executable, '-m', 'herald_sim', 'replay', 'run02', '--bag',
+         str(small_disk / 'bag')], capture_output=True, text=True, timeout=180,
+        env={**os.environ, 'ROS_DOMAIN_ID': str(domain_id)})
+    assert result.returncode != 0
+    assert 'Traceback' not in result.stderr
