@@ -50,6 +50,7 @@ FEED_RATE_HZ = 50.0
 FEED_WINDOW_TICKS = 50
 """The stand-in simulator's pacing window (sim_node's PACING_WINDOW_TICKS)."""
 FEED_MARKER_EVERY, FEED_STATUS_EVERY = 5, 50
+SIM_TOPICS_ABSOLUTE = ['/' + topic.lstrip('/') for topic in SIM_TOPICS]
 
 
 def cpu_seconds(pid: int) -> float:
@@ -223,7 +224,7 @@ def feed(seconds: float) -> int:
     ticks = round(seconds * FEED_RATE_HZ)
     written = -1
     published = 0
-    start = time.monotonic()
+    start, cpu_start = time.monotonic(), time.process_time()
     for tick in range(ticks):
         while tick - written > FEED_WINDOW_TICKS:
             with progress.handle:
@@ -248,7 +249,8 @@ def feed(seconds: float) -> int:
     wall_s = time.monotonic() - start
     for publisher in publishers.values():
         publisher.wait_for_all_acked()
-    print(json.dumps({'ticks': ticks, 'published': published, 'wall_s': wall_s}))
+    print(json.dumps({'ticks': ticks, 'published': published, 'wall_s': wall_s,
+                      'cpu_s': time.process_time() - cpu_start}))
     node.destroy_node()
     rclpy.shutdown()
     return 0
@@ -280,9 +282,31 @@ def recorder_capacity(work: Path, seconds: float) -> dict:
     return {'rate_hz': FEED_RATE_HZ, 'sim_time_s': sim_s,
             'real_time_factor': round(sim_s / fed['wall_s'], 1),
             'messages_per_s': round(fed['published'] / fed['wall_s']),
-            'cpu_per_sim_s': round((cpu_end - (cpu_start or cpu_end)) / sim_s, 4),
+            'recorder_cpu_per_sim_s': round((cpu_end - (cpu_start or cpu_end)) / sim_s, 4),
+            'feeder_cpu_per_sim_s': round(fed['cpu_s'] / sim_s, 4),
             'published': fed['published'],
-            'drops': fed['published'] - sum(written[t] for t in written if t != '/tf')}
+            'drops': fed['published'] - sum(written[topic] for topic in SIM_TOPICS_ABSOLUTE)}
+
+
+BENCHMARKS = ('wall_clock', 'free_running', 'recorder_capacity')
+
+
+def targets_met(report: dict) -> dict:
+    """Return {target: met} for the benchmarks in ``report``."""
+    met = {}
+    if 'wall_clock' in report:
+        met['jitter_p99_ms'] = report['wall_clock']['jitter_p99_ms'] < TARGETS['jitter_p99_ms']
+        met['cpu_share'] = report['wall_clock']['cpu_share'] < TARGETS['cpu_share']
+    if 'free_running' in report:
+        met['free_running_real_time_factor'] = (report['free_running']['real_time_factor']
+                                                >= TARGETS['free_running_real_time_factor'])
+        met['drops'] = report['free_running']['drops'] == TARGETS['drops']
+    if 'recorder_capacity' in report:
+        met['recorder_capacity_real_time_factor'] = (
+            report['recorder_capacity']['real_time_factor']
+            >= TARGETS['free_running_real_time_factor']
+            and report['recorder_capacity']['drops'] == TARGETS['drops'])
+    return met
 
 
 def main() -> int:
@@ -290,25 +314,32 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.strip().split('\n')[0])
     parser.add_argument('--seconds', type=float, default=20.0,
                         help='wall-clock measuring window (default 20)')
+    parser.add_argument('--capacity-sim-s', type=float, default=300.0,
+                        help='sim seconds the stand-in simulator feeds (default 300)')
+    parser.add_argument('--only', choices=BENCHMARKS, action='append',
+                        help='run this benchmark only (repeatable)')
     parser.add_argument('--feed', type=float, metavar='SIM_SECONDS',
                         help='be the stand-in simulator of recorder_capacity (internal)')
-    parser.add_argument('--only', choices=('wall_clock', 'free_running', 'recorder_capacity'),
-                        help='run one benchmark only')
     args = parser.parse_args()
     if args.feed:
         return feed(args.feed)
+    chosen = args.only or BENCHMARKS
+    report: dict = {}
     with tempfile.TemporaryDirectory(prefix='bench_ros_') as work:
         work = Path(work)
-        report = {'wall_clock': wall_clock(work, args.seconds),
-                  'free_running': free_running(work, with_recorder=True),
-                  'free_running_without_recorder': free_running(work, with_recorder=False)}
-    report['targets'] = TARGETS
-    report['met'] = {
-        'jitter_p99_ms': report['wall_clock']['jitter_p99_ms'] < TARGETS['jitter_p99_ms'],
-        'cpu_share': report['wall_clock']['cpu_share'] < TARGETS['cpu_share'],
-        'free_running_real_time_factor': report['free_running']['real_time_factor']
-        >= TARGETS['free_running_real_time_factor'],
-        'drops': report['free_running']['drops'] == TARGETS['drops']}
+        if 'wall_clock' in chosen:
+            report['wall_clock'] = wall_clock(work, args.seconds)
+        if 'free_running' in chosen:
+            report['free_running'] = free_running(work, with_recorder=True)
+            report['free_running_without_recorder'] = free_running(work, with_recorder=False)
+            report['free_running_with_over_without_recorder'] = round(
+                report['free_running']['real_time_factor']
+                / report['free_running_without_recorder']['real_time_factor'], 3)
+        if 'recorder_capacity' in chosen:
+            report['recorder_capacity'] = recorder_capacity(work, args.capacity_sim_s)
+    report['targets'] = {**TARGETS, 'recorder_capacity_real_time_factor':
+                         TARGETS['free_running_real_time_factor']}
+    report['met'] = targets_met(report)
     print(json.dumps(report, indent=2))
     return 0
 
