@@ -39,6 +39,8 @@ DIAGNOSTICS = '/' + STATUS_TOPIC.lstrip('/')
 LATCHED = QosProfile(depth=1, transient_local=True)
 """The diagnostics' QoS of the contract: reliable, transient local, depth 1."""
 EXIT_TIMEOUT_S = 20.0
+ORIGIN_1987_NS = 542_053_440 * NS
+"""1987-03-06T18:24:00Z, accident1987's sim-time origin."""
 needs_nodes_branch = pytest.mark.skipif(
     STATUS_TOPIC != '/diagnostics',
     reason="needs H-NODES' sim_node: diagnostics on /diagnostics, repeated while paused")
@@ -101,12 +103,13 @@ class StandIn:
         """Publish the last diagnostics again, unchanged (as a paused simulator does)."""
         self.diagnostics.publish(self._last_status)
 
-    def run(self, first: int, ticks: int, run: int = 1, period_s: float = 0.002) -> None:
+    def run(self, first: int, ticks: int, run: int = 1, period_s: float = 0.002,
+            origin_ns: int = 0) -> None:
         """Publish ticks ``first`` ... with a status every 50, paced ``period_s`` apart."""
         for tick in range(first, first + ticks):
-            self.tick(tick * TICK_NS)
+            self.tick(origin_ns + tick * TICK_NS)
             if tick % 50 == 0:
-                self.status(tick * TICK_NS, run)
+                self.status(origin_ns + tick * TICK_NS, run)
             time.sleep(period_s)
 
 
@@ -248,23 +251,32 @@ def test_a_second_recorder_of_one_output_fails_before_discovery(nodes, tmp_path)
 
 
 def test_rosout_entries_of_the_herald_nodes_only(nodes, probe, tmp_path):
-    """/rosout entries of sim_node (and the recorder) are recorded, other nodes' not."""
+    """
+    /rosout entries of sim_node (and the recorder) are recorded, other nodes' not.
+
+    Their log time is sim time; those from before the first /clock get its stamp (the
+    run's origin: here the accident's 1987 clock).
+    """
     sim = StandIn(probe)
     recorder, bag = start_recorder(nodes, tmp_path,
                                    topics=[CLOCK_TOPIC, STATUS_TOPIC, '/rosout'])
     sim.wait_for_recorder()
-    sim.run(0, 20)
     for i in range(3):
         sim.node.get_logger().info(f'stand-in line {i}')
         probe.node.get_logger().info(f'probe line {i}')
-    sim.run(20, 30)
+    time.sleep(0.5)
+    sim.run(0, 20, origin_ns=ORIGIN_1987_NS)
+    sim.node.get_logger().info('stand-in line 3')
+    probe.node.get_logger().info('probe line 3')
+    sim.run(20, 30, origin_ns=ORIGIN_1987_NS)
     time.sleep(1.0)
     recorder.send_signal(signal.SIGINT)
     assert exit_code(recorder) == EXIT_OK
-    entries = [(log.name, log.msg) for _, log in read_bag(bag)['/rosout']]
-    assert [msg for name, msg in entries if name == 'sim_node'] == [
-        f'stand-in line {i}' for i in range(3)]
-    assert {name for name, _ in entries} <= {'sim_node', 'recorder'}
+    entries = [(log_ns, log.name, log.msg) for log_ns, log in read_bag(bag)['/rosout']]
+    assert [(log_ns, msg) for log_ns, name, msg in entries if name == 'sim_node'] == [
+        *((ORIGIN_1987_NS, f'stand-in line {i}') for i in range(3)),
+        (ORIGIN_1987_NS + 19 * TICK_NS, 'stand-in line 3')]
+    assert {name for _, name, _ in entries} <= {'sim_node', 'recorder'}
 
 
 # ---------------------------------------------------------------- with sim_node

@@ -242,6 +242,9 @@ class Recorder(Node):
             self.writer = BagWriter(self.output, self.compression)
         except BagExistsError as error:
             raise parameter_error('recorder', 'output', str(error)) from None
+        except OSError as error:
+            raise parameter_error('recorder', 'output', f'cannot create {self.output}: '
+                                  f'{error.strerror}') from None
         self.sim_tf = find_spec('tf2_msgs') is not None
         """Whether the simulator publishes /tf itself (tf2_msgs exists: a real install)."""
         self.sim_counts: Dict[str, int] = {}
@@ -261,6 +264,8 @@ class Recorder(Node):
         """Stamp of the last /clock written."""
         self._clock_published_ns = 0
         self._clocks_written = 0
+        self._first_stamp_ns = 0
+        """The stamp of the first /clock, for what was published before it."""
         self.run: Optional[str] = None
         """The run counter of the run being recorded (None until its first diagnostics)."""
         self.cut_ns: Optional[int] = None
@@ -353,6 +358,7 @@ class Recorder(Node):
         self._wake_feeds = [f for f in self.feeds if f.stamp == CLOCK] or self.feeds
         self._wait_set = _rclpy.WaitSet(len(self._wake_feeds), 0, 0, 0, 0, 0,
                                         self.context.handle)
+        self.last_alive = self.last_arrival = time.monotonic()
         self.get_logger().info(f'recording {len(types)} topics into {self.output}'
                                + (f', and {TF_TOPIC} from odom' if tf_from else ''))
 
@@ -455,6 +461,9 @@ class Recorder(Node):
         else:
             limit = max(self.newest_clock_ns, time.time_ns() - SKEW_NS)
         pending.sort()
+        if self.clock_stamp_ns is None:  # what came before the first clock gets its stamp
+            first = next((item for item in pending if item[2].stamp == CLOCK), None)
+            self._first_stamp_ns = 0 if first is None else cdr_stamp_ns(first[3])
         count = len(pending) if limit is None else bisect_left(pending, (limit,))
         if count:
             batch = pending[:count]
@@ -481,8 +490,10 @@ class Recorder(Node):
             self.sim_time.add_clock(published_ns, stamp_ns)
             if self.first_clock_ns is None:
                 self.first_clock_ns = published_ns
+        elif self.clock_stamp_ns is None:
+            stamp_ns = self._first_stamp_ns
         elif published_ns > self._clock_published_ns:  # after the last clock, as is usual
-            stamp_ns = self.clock_stamp_ns or 0
+            stamp_ns = self.clock_stamp_ns
         else:
             stamp_ns = self.sim_time.stamp_at(published_ns)
         if status is not None:
