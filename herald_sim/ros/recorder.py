@@ -84,9 +84,9 @@ DISCOVERY_POLL_S = 0.05
 SKEW_S = 0.2
 """A message is held at most this long (wall) waiting for a later /clock."""
 SKEW_NS = round(SKEW_S * NANOSECONDS)
-PROGRESS_TICKS = 10
-"""recorder/progress goes out once this many /clock messages more are written, a fifth
-of sim_node's pacing window (PACING_WINDOW_TICKS, 50): the simulator never waits on it."""
+PROGRESS_TICKS = 20
+"""recorder/progress goes out once this many /clock messages more are written, two fifths
+of sim_node's pacing window (PACING_WINDOW_TICKS, 50), which it seldom holds up."""
 PROGRESS_PERIOD_S = 0.005
 """... or at the latest this long after the last one, when there is news."""
 SERVICE_PERIOD_S = 0.1
