@@ -190,7 +190,7 @@ def test_recorder_stopped_by_sigint_leaves_a_complete_bag(nodes, tmp_path):
         decoded = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages()]
         assert len(decoded) == reader.message_count > 0
         assert {c.topic for c in reader.connections} == {'/' + t.lstrip('/')
-                                                         for t in SIM_TOPICS} | {'/tf', '/rosout'}
+                                                         for t in SIM_TOPICS} | {'/tf'}
     with open(next(bag.glob('*.mcap')), 'rb') as stream:
         chunks = make_reader(stream).get_summary().chunk_indexes
     assert chunks and {chunk.compression for chunk in chunks} == {'zstd'}
