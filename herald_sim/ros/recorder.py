@@ -87,8 +87,9 @@ SKEW_NS = round(SKEW_S * NANOSECONDS)
 PROGRESS_TICKS = 20
 """recorder/progress goes out once this many /clock messages more are written, two fifths
 of sim_node's pacing window (PACING_WINDOW_TICKS, 50), which it seldom holds up."""
-PROGRESS_PERIOD_S = 0.005
-"""... or at the latest this long after the last one, when there is news."""
+PROGRESS_PERIOD_S = SPIN_S
+"""... or this long after the last one, when there is news (a publication costs about
+25 us, more under load: every few ticks was 20 % of the recorder's time)."""
 SERVICE_PERIOD_S = 0.1
 """How often the node's services (parameters) are served and the graph looked at."""
 SIM_TIME_KEEP = 1 << 14
@@ -556,8 +557,7 @@ class Recorder(Node):
 
     def step(self) -> None:
         """Wait for messages, take and write them, publish the progress, flush chunks."""
-        owed = self.clock_stamp_ns is not None and self.clock_stamp_ns != self._progress_sent_ns
-        self.wait(PROGRESS_PERIOD_S if owed else SPIN_S)
+        self.wait(SPIN_S)
         self.drain()
         self.release()
         now = time.monotonic()
