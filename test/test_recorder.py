@@ -242,6 +242,7 @@ def test_a_second_recorder_of_one_output_fails_before_discovery(nodes, tmp_path)
     with NodeProcesses(nodes.env) as others:
         second, _ = start_recorder(others, tmp_path, 'second')
         assert exit_code(second) == EXIT_BAD_PARAMETERS
+    assert 'Traceback' not in (tmp_path / 'second.log').read_text()
     assert time.monotonic() - started < 30.0  # well before the first's discovery timeout
     assert first.poll() is None
     assert list(bag.iterdir()) == []  # the second wrote nothing into the first's bag

@@ -211,10 +211,6 @@ class Feed:
     last_sequence: Optional[int] = None
 
 
-class NewRun(Exception):
-    """A new run began while recording; the message says how it showed."""
-
-
 class Recorder(Node):
     """The bag recorder node (see the module docstring)."""
 
