@@ -10,9 +10,9 @@ killed 1.5-6 s after it began writing, then ``herald-sim bag recover``.  What th
 recorder had written is what it announced on recorder/progress (this process notes
 when); the promise is that the recovered bag holds every tick up to one second before
 the kill, of sim time or of wall time, whichever is less.  Reported per kill: the mode,
-the ticks expected and recovered on /clock and /odom, the share, and how much sim
-time before the last tick written was lost; overall the smallest share (target >= 0.99
-every time).  The long version of test_recorder.py's
+the ticks expected and recovered on /clock and /odom, the share, and the sim time
+from the last tick recovered to the last one announced (0 if beyond it); overall the
+smallest share (target >= 0.99 every time).  The long version of test_recorder.py's
 SIGKILL test.
 """
 
@@ -122,7 +122,8 @@ def kill_once(work: Path, index: int, rtf: float, rng: random.Random, env: dict,
         figures[f'recovered{topic.replace("/", "_")}'] = len(got & expected)
     figures['share'] = round(min(len(got & expected) for got in stamps.values())
                              / max(len(expected), 1), 5)
-    figures['lost_tail_sim_s'] = round((written[-1] - max(stamps['/clock'], default=0)) / NS, 3)
+    figures['lost_tail_sim_s'] = round(max(written[-1] - max(stamps['/clock'], default=0), 0)
+                                       / NS, 3)
     return figures
 
 
