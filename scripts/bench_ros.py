@@ -16,6 +16,11 @@ free_running: replay-style run of run04 through sim_node (real_time_factor 0),
     (both from their log stamps); drops are the messages published (the simulator's
     counts) minus those in the bag; cpu_s is each process's CPU time (start-up included).
 free_running_without_recorder: the simulator alone with the player, unpaced.
+free_running_discarding_subscriber: the same with, instead of the recorder, a process
+    that takes every message of its topics and discards it, pacing the simulator as
+    the recorder does: the recorder without its bag, the ceiling of any Python
+    recorder (what publishing to another process costs the simulator is in it);
+    free_running_ratios compare the three.
 recorder_capacity: the recorder alone, fed by a stand-in simulator (``--feed``, a
     process of this script named sim_node) that publishes one real tick's messages
     (serialized once, their stamps patched) as fast as the recorder's progress allows
@@ -132,24 +137,39 @@ def wall_clock(work: Path, seconds: float) -> dict:
             'cpu_share': round(cpu / wall, 4)}
 
 
-def free_running(work: Path, with_recorder: bool) -> dict:
-    """Measure the free-running real-time factor and the drops, recorder attached or not."""
-    name = 'free' if with_recorder else 'alone'
+def free_running(work: Path, with_recorder: bool, discarding: bool = False) -> dict:
+    """
+    Measure the free-running real-time factor and the drops, recorder attached or not.
+
+    ``discarding``: instead of the recorder, a process that takes the same topics and
+    discards them (``--discard``, pacing the simulator as the recorder does).
+    """
+    name = 'free' if with_recorder else 'discard' if discarding else 'alone'
     stats, bag = work / f'{name}_stats.json', work / f'{name}_bag'
     common = {'scenario': SCENARIO}
-    with NodeProcesses(ros_environment()) as nodes:
-        nodes.start('sim_node', {**common, 'real_time_factor': 0.0, 'start_paused': True,
-                                 'stats_file': str(stats)}, work / f'{name}_sim_node.log')
-        if with_recorder:
-            nodes.start('recorder', {**common, 'output': str(bag)},
-                        work / f'{name}_recorder.log')
-        nodes.start('scenario_player', {**common, 'wait_for_recorder': with_recorder},
-                    work / f'{name}_scenario_player.log')
-        cpu = watch_cpu(nodes, 'recorder' if with_recorder else 'scenario_player')
-        for node in ('scenario_player', 'recorder') if with_recorder else ('scenario_player',):
-            if nodes.wait(node, 60.0) != 0:
-                sys.exit(f'bench_ros: {node} failed:\n{(work / f"{name}_{node}.log").read_text()}')
-        nodes.stop('sim_node')
+    env = ros_environment()
+    discarder = (subprocess.Popen([sys.executable, __file__, '--discard'], env=env)
+                 if discarding else None)
+    try:
+        with NodeProcesses(env) as nodes:
+            nodes.start('sim_node', {**common, 'real_time_factor': 0.0, 'start_paused': True,
+                                     'stats_file': str(stats)}, work / f'{name}_sim_node.log')
+            if with_recorder:
+                nodes.start('recorder', {**common, 'output': str(bag)},
+                            work / f'{name}_recorder.log')
+            nodes.start('scenario_player',
+                        {**common, 'wait_for_recorder': with_recorder or discarding},
+                        work / f'{name}_scenario_player.log')
+            cpu = watch_cpu(nodes, 'recorder' if with_recorder else 'scenario_player')
+            for node in ('scenario_player', 'recorder') if with_recorder else ('scenario_player',):
+                if nodes.wait(node, 60.0) != 0:
+                    log = (work / f'{name}_{node}.log').read_text()
+                    sys.exit(f'bench_ros: {node} failed:\n{log}')
+            nodes.stop('sim_node')
+    finally:
+        if discarder is not None:
+            discarder.send_signal(signal.SIGINT)
+            discarder.wait(30.0)
     start_s = log_time(work / f'{name}_scenario_player.log', 'event: start')
     end_s = (log_time(work / f'{name}_recorder.log', 'wrote') if with_recorder
              else log_time(work / f'{name}_scenario_player.log', 'event: end'))
@@ -256,6 +276,52 @@ def feed(seconds: float) -> int:
     return 0
 
 
+def discard() -> int:
+    """
+    Take every message of the recorded topics and discard it (see free_running).
+
+    It paces the simulator as the recorder does (recorder/progress: the newest clock
+    taken, every 20 clocks), so it is the recorder without its bag: the fastest any
+    Python recorder could go.
+    """
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+    from herald_sim.ros.interface import EVENTS_QOS, EVENTS_TOPIC, PROGRESS_QOS, STREAM_QOS
+    from herald_sim.ros.qos import rclpy_qos
+    from herald_sim.ros.recorder import message_class
+    from rosgraph_msgs.msg import Clock
+    stop = []
+    signal.signal(signal.SIGINT, lambda *_: stop.append(True))
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    node = rclpy.create_node('discarding_subscriber')
+    progress = node.create_publisher(Clock, PROGRESS_TOPIC, rclpy_qos(PROGRESS_QOS))
+    topics = {**SIM_TOPICS, EVENTS_TOPIC: 'std_msgs/msg/String'}
+    subscriptions = [node.create_subscription(
+        message_class(msgtype), topic, lambda _: None,
+        rclpy_qos(EVENTS_QOS if topic == EVENTS_TOPIC else STREAM_QOS), raw=True)
+        for topic, msgtype in topics.items()]
+    clock = subscriptions[0]  # SIM_TOPICS begins with /clock
+    clocks = 0
+    while not stop:
+        taken = None
+        for subscription in subscriptions:
+            while True:
+                with subscription.handle:
+                    message = subscription.handle.take_message(subscription.msg_type, True)
+                if message is None:
+                    break
+                if subscription is clock:
+                    taken, clocks = message[0], clocks + 1
+        if taken is not None and clocks >= 20:
+            progress.publish(taken)
+            clocks = 0
+        elif taken is None:
+            time.sleep(0.0002)
+    node.destroy_node()
+    rclpy.shutdown()
+    return 0
+
+
 def recorder_capacity(work: Path, seconds: float) -> dict:
     """Measure how fast the recorder takes a stand-in simulator's ticks, 0 drops."""
     bag = work / 'capacity_bag'
@@ -320,9 +386,13 @@ def main() -> int:
                         help='run this benchmark only (repeatable)')
     parser.add_argument('--feed', type=float, metavar='SIM_SECONDS',
                         help='be the stand-in simulator of recorder_capacity (internal)')
+    parser.add_argument('--discard', action='store_true',
+                        help='be the discarding subscriber of free_running (internal)')
     args = parser.parse_args()
     if args.feed:
         return feed(args.feed)
+    if args.discard:
+        return discard()
     chosen = args.only or BENCHMARKS
     report: dict = {}
     with tempfile.TemporaryDirectory(prefix='bench_ros_') as work:
@@ -332,9 +402,15 @@ def main() -> int:
         if 'free_running' in chosen:
             report['free_running'] = free_running(work, with_recorder=True)
             report['free_running_without_recorder'] = free_running(work, with_recorder=False)
-            report['free_running_with_over_without_recorder'] = round(
-                report['free_running']['real_time_factor']
-                / report['free_running_without_recorder']['real_time_factor'], 3)
+            report['free_running_discarding_subscriber'] = free_running(
+                work, with_recorder=False, discarding=True)
+            with_rtf = report['free_running']['real_time_factor']
+            report['free_running_ratios'] = {
+                'with_recorder_over_without': round(
+                    with_rtf / report['free_running_without_recorder']['real_time_factor'], 3),
+                'with_recorder_over_discarding_subscriber': round(
+                    with_rtf / report['free_running_discarding_subscriber']['real_time_factor'],
+                    3)}
         if 'recorder_capacity' in chosen:
             report['recorder_capacity'] = recorder_capacity(work, args.capacity_sim_s)
     report['targets'] = {**TARGETS, 'recorder_capacity_real_time_factor':
