@@ -10,12 +10,13 @@ import argparse
 import importlib
 import json
 import math
+import os
 from pathlib import Path
 import sys
 from typing import Any, Dict, List, Optional
 
 from herald_sim import __version__
-from herald_sim.config import ConfigError, load_scenario
+from herald_sim.config import ConfigError, describe, format_keys, load_scenario
 from herald_sim.model.integrators import INTEGRATORS
 from herald_sim.ros.interface import COMPRESSIONS
 
@@ -37,8 +38,9 @@ def _module(name: str, what: str) -> Any:
     try:
         return importlib.import_module(name)
     except ModuleNotFoundError as error:
-        raise MissingDependency(f'{what} needs the Python package {error.name!r}, which is '
-                                'not installed (bash scripts/setup.sh installs it)') from None
+        package = (error.name or name).split('.')[0]
+        raise MissingDependency(f'{what} needs the Python package {package!r}, which is not '
+                                'installed (bash scripts/setup.sh installs it)') from None
 
 
 def progress(text: str) -> None:
@@ -48,20 +50,43 @@ def progress(text: str) -> None:
         print(text, file=stream, flush=True)
 
 
+MIN_STEP_S, MAX_STEP_S = 1e-3, 0.5
+"""The range of --dt: the RK4 rudder servo needs dt <= 0.5 s; 1 ms keeps an hour's run
+within 3.6 million steps."""
+
+
 def time_step_s(text: str) -> float:
-    """Parse --dt: a finite step in (0, 0.5] s (the RK4 rudder servo needs dt <= 0.5 s)."""
+    """Parse --dt: a finite step in [MIN_STEP_S, MAX_STEP_S] s."""
     try:
-        value = float(text)
+        value = float(text[:40])
     except ValueError:
-        raise argparse.ArgumentTypeError(f'{text!r} is not a number') from None
-    if not (math.isfinite(value) and 0.0 < value <= 0.5):
-        raise argparse.ArgumentTypeError(f'{text!r}: expected a step in (0, 0.5] s')
+        raise argparse.ArgumentTypeError(f'{text[:40]!r} is not a number') from None
+    if not (math.isfinite(value) and MIN_STEP_S <= value <= MAX_STEP_S):
+        raise argparse.ArgumentTypeError(
+            f'{text[:40]!r}: expected a step in [{MIN_STEP_S:g}, {MAX_STEP_S:g}] s')
     return value
+
+
+def new_output(path: Path, force: bool, what: str = '--out') -> Path:
+    """
+    Check that a run may be written to ``path``; return it.
+
+    A directory that holds a run (summary.json) is refused unless ``force``; a path that
+    is not a directory is refused always.
+    """
+    if path.exists() and not path.is_dir():
+        raise ConfigError(str(path), what, 'exists and is not a directory')
+    if (path / 'summary.json').exists() and not force:
+        raise ConfigError(str(path), what, 'holds a run already; choose another directory '
+                                           'or pass --force to replace it')
+    return path
 
 
 def _add_model_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--dt', type=time_step_s, default=0.05,
-                        help='integration time step in s, in (0, 0.5]')
+                        help=f'integration time step in s, in [{MIN_STEP_S:g}, {MAX_STEP_S:g}]')
+    parser.add_argument('--force', action='store_true',
+                        help='replace runs already in the output directory')
     parser.add_argument('--integrator', choices=INTEGRATORS, default='rk4',
                         help="fixed-step RK4, or the paper's (1,1) Pade step")
     _add_scenario_arguments(parser)
@@ -70,7 +95,8 @@ def _add_model_arguments(parser: argparse.ArgumentParser) -> None:
 def _add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--set', action='append', default=[], metavar='KEY=VALUE',
                         help='change a scenario or model key (VALUE is YAML), e.g. '
-                             'options.water_formula=box or initial.speed_kn=16; repeatable')
+                             'options.water_formula=box, initial.speed_kn=16 or '
+                             "timeline.3.time_s=110; repeatable; 'herald-sim keys' lists them")
     parser.add_argument('--model-file', type=Path, default=None,
                         help='model file (default: the packaged config/herald.yaml)')
 
@@ -109,6 +135,14 @@ def build_parser() -> argparse.ArgumentParser:
                                         "directory (from 'run --bag', 'replay' or the "
                                         'recorder).')
     report.add_argument('run_dir', type=Path, help='a run directory or a bag directory')
+    keys = sub.add_parser('keys', formatter_class=formatter,
+                          help='list every scenario and model key: unit, range, default',
+                          description='List every key a scenario file, a model file or '
+                                      '--set takes, in file units, with its range, its '
+                                      'default and what it means (model keys under model.; '
+                                      'with --set, ship.X stands for model.ship.X).')
+    keys.add_argument('prefix', nargs='?', default='',
+                      help="only the keys that start with this, e.g. 'model.options'")
     replay = sub.add_parser('replay', formatter_class=formatter,
                             help='replay a scenario through the ROS 2 nodes into a bag',
                             description='Replay a scenario through the ROS 2 nodes '
@@ -127,6 +161,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help='MCAP chunk compression')
     replay.add_argument('--timeout', type=float, default=None,
                         help='wall-clock limit of the run in s (default: scenario end + 120)')
+    replay.add_argument('--isolated', action='store_true',
+                        help='run the nodes in a private ROS domain on this host (it is '
+                             'named); default: your ROS_DOMAIN_ID and discovery range')
     _add_scenario_arguments(replay)
     _add_bag_parser(sub)
     return parser
@@ -151,16 +188,26 @@ def _run_one(args: argparse.Namespace, name: str, out: Path,
 
 
 def _command_run(args: argparse.Namespace) -> int:
-    out = args.out if args.out is not None else Path('out') / Path(args.scenario).stem
+    out = new_output(args.out if args.out is not None else
+                     Path('out') / load_scenario(args.scenario, args.model_file, args.set).name,
+                     args.force)
     result = _run_one(args, args.scenario, out, args.bag)
     print(json.dumps(result, indent=2))
-    return EXIT_FAILURE if result['error'] else EXIT_OK
+    if result['error']:
+        print(f'herald-sim run: error: {result["error"]}', file=sys.stderr)
+        return EXIT_FAILURE
+    return EXIT_OK
 
 
 def _command_runs(args: argparse.Namespace) -> int:
     report = _module('herald_sim.analysis.report', 'a report')
     run_files = _module('herald_sim.analysis.run_files', 'reading a run')
     tables = _module('herald_sim.analysis.tables', 'the runs table')
+    if any(assignment.partition('=')[0].strip() == 'name' for assignment in args.set):
+        raise ConfigError('--set name', 'name', 'the twelve runs keep their own names in '
+                                                "'runs' (their output directories)")
+    for name in PAPER_RUNS:
+        new_output(args.out / name, args.force)
     results = []
     for i, name in enumerate(PAPER_RUNS, 1):
         progress(f'[{i}/{len(PAPER_RUNS)}] {name} ...')
@@ -192,11 +239,19 @@ def _command_report(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _command_keys(args: argparse.Namespace) -> int:
+    rows = [row for row in describe() if row.key.startswith(args.prefix)]
+    if not rows:
+        raise ConfigError('keys', args.prefix[:40], 'no key starts with this')
+    print(format_keys(rows))
+    return EXIT_OK
+
+
 def _command_replay(args: argparse.Namespace) -> int:
     replay = _module('herald_sim.bags.replay', 'herald-sim replay')
     return replay.replay(args.scenario, args.bag, args.realtime, args.set, args.rate_hz,
                          args.substeps, args.model_file, args.compression,
-                         timeout_s=args.timeout)
+                         timeout_s=args.timeout, isolated=args.isolated)
 
 
 # ---------------------------------------------------------------- bag tools (H-RECORDER)
@@ -233,7 +288,7 @@ def _command_bag(args: argparse.Namespace) -> int:
 
 
 COMMANDS = {'run': _command_run, 'runs': _command_runs, 'report': _command_report,
-            'replay': _command_replay, 'bag': _command_bag}
+            'keys': _command_keys, 'replay': _command_replay, 'bag': _command_bag}
 
 
 def main(argv: Optional[List[str]] = None) -> int:
@@ -244,9 +299,17 @@ def main(argv: Optional[List[str]] = None) -> int:
     except MissingDependency as error:
         print(f'herald-sim {args.command}: error: {error}', file=sys.stderr)
         return EXIT_FAILURE
-    except (ConfigError, FileNotFoundError) as error:
+    except ConfigError as error:
         print(f'herald-sim {args.command}: error: {error}', file=sys.stderr)
         return EXIT_USAGE
+    except BrokenPipeError:  # the reader went away (herald-sim keys | head): stop quietly
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_FAILURE
+    except OSError as error:  # cannot write: read-only, full, not a directory ...
+        where = f' {error.filename}' if error.filename else ''
+        print(f'herald-sim {args.command}: error:{where}: {error.strerror or error}',
+              file=sys.stderr)
+        return EXIT_FAILURE
 
 
 if __name__ == '__main__':

@@ -28,7 +28,11 @@ recorder_capacity: the recorder alone, fed by a stand-in simulator (``--feed``, 
     rate_hz, cpu_per_sim_s the recorder's CPU seconds (from /proc) per sim second
     between the first and the last tick.  With 2 cores shared by the benchmark's
     processes the figures are noisy; compare ratios taken in one run.
-Targets: p99 jitter < 2 ms, CPU < 20 % of a core, free-running >= 50x, 0 drops.
+idle_after_end: sim_node at real_time_factor 0 on run02 (capsizes within about a
+    second of wall time), then its CPU share over --seconds once the run is over (sim
+    time stopped, diagnostics repeated), from /proc/<pid>/stat.
+Targets: p99 jitter < 2 ms, CPU < 20 % of a core, free-running >= 50x, 0 drops,
+idle after the end < 5 % of a core; the recorder fed by the stand-in >= 50x, 0 drops.
 """
 
 import argparse
@@ -48,7 +52,7 @@ from herald_sim.ros.interface import (
 from rosbags.rosbag2 import Reader
 
 TARGETS = {'jitter_p99_ms': 2.0, 'cpu_share': 0.20, 'free_running_real_time_factor': 50.0,
-           'drops': 0}
+           'drops': 0, 'idle_cpu_share': 0.05}
 SCENARIO = 'run04'
 START_TIMEOUT_S = 60.0
 FEED_RATE_HZ = 50.0
@@ -128,12 +132,12 @@ def wall_clock(work: Path, seconds: float) -> dict:
         cpu = cpu_seconds(sim.pid) - cpu_start
         wall = time.monotonic() - wall_start
         nodes.stop('sim_node')
-    lateness = json.loads(stats.read_text())['timer_lateness_ms']
+    lateness = json.loads(stats.read_text())['tick_lateness_ms']
     return {'rate_hz': 100.0, 'window_s': round(wall, 2),
             'jitter_p50_ms': round(lateness['p50'], 3),
             'jitter_p99_ms': round(lateness['p99'], 3), 'jitter_max_ms': round(lateness['max'], 3),
             'jitter_samples': lateness['samples'],
-            'jitter_source': 'timer lateness inside sim_node (stats_file)',
+            'jitter_source': 'tick lateness against its wall time, inside sim_node (stats_file)',
             'cpu_share': round(cpu / wall, 4)}
 
 
@@ -182,6 +186,7 @@ def free_running(work: Path, with_recorder: bool, discarding: bool = False) -> d
                                 in cpu_between(cpu, start_s, end_s).items()}}
     if with_recorder:
         written = bag_counts(bag)
+        written['/diagnostics'] -= written['/scenario/events']  # the player's, one per event
         published = sim['published']
         end_to_end_s = end_s - start_s
         result.update({
@@ -354,7 +359,22 @@ def recorder_capacity(work: Path, seconds: float) -> dict:
             'drops': fed['published'] - sum(written[topic] for topic in SIM_TOPICS_ABSOLUTE)}
 
 
-BENCHMARKS = ('wall_clock', 'free_running', 'recorder_capacity')
+def idle_after_end(work: Path, seconds: float) -> dict:
+    """Measure sim_node's CPU share once its free-running run is over (capsized)."""
+    log = work / 'idle_sim.log'
+    with NodeProcesses(ros_environment()) as nodes:
+        sim = nodes.start('sim_node', {'scenario': 'run02', 'real_time_factor': 0.0}, log)
+        wait_for_text(log, 'run over', sim)
+        time.sleep(1.0)  # the end logged: let the last messages go
+        cpu_start, wall_start = cpu_seconds(sim.pid), time.monotonic()
+        time.sleep(seconds)
+        cpu = cpu_seconds(sim.pid) - cpu_start
+        wall = time.monotonic() - wall_start
+    return {'scenario': 'run02', 'window_s': round(wall, 2),
+            'idle_cpu_share': round(cpu / wall, 4)}
+
+
+BENCHMARKS = ('wall_clock', 'free_running', 'recorder_capacity', 'idle_after_end')
 
 
 def targets_met(report: dict) -> dict:
@@ -367,6 +387,9 @@ def targets_met(report: dict) -> dict:
         met['free_running_real_time_factor'] = (report['free_running']['real_time_factor']
                                                 >= TARGETS['free_running_real_time_factor'])
         met['drops'] = report['free_running']['drops'] == TARGETS['drops']
+    if 'idle_after_end' in report:
+        met['idle_cpu_share'] = (report['idle_after_end']['idle_cpu_share']
+                                 < TARGETS['idle_cpu_share'])
     if 'recorder_capacity' in report:
         met['recorder_capacity_real_time_factor'] = (
             report['recorder_capacity']['real_time_factor']
@@ -413,6 +436,8 @@ def main() -> int:
                     3)}
         if 'recorder_capacity' in chosen:
             report['recorder_capacity'] = recorder_capacity(work, args.capacity_sim_s)
+        if 'idle_after_end' in chosen:
+            report['idle_after_end'] = idle_after_end(work, args.seconds)
     report['targets'] = {**TARGETS, 'recorder_capacity_real_time_factor':
                          TARGETS['free_running_real_time_factor']}
     report['met'] = targets_met(report)

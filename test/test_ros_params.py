@@ -6,10 +6,13 @@ import sys
 from diagnostic_msgs.msg import DiagnosticArray
 from herald_sim.bags.replay import replay, ros_environment
 from herald_sim.ros.messages import status_values
+import pytest
 from rcl_interfaces.srv import SetParameters, SetParametersAtomically
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_srvs.srv import SetBool, Trigger
+
+pytestmark = pytest.mark.slow
 
 STARTUP_TIMEOUT_S = 60.0
 
@@ -54,7 +57,7 @@ def _set(probe, service: str, **values):
 def test_sim_parameters_are_validated_and_applied_whole(nodes, probe):
     nodes.start('sim_node', {'start_paused': True})
     statuses = []
-    probe.node.create_subscription(DiagnosticArray, 'status',
+    probe.node.create_subscription(DiagnosticArray, '/diagnostics',
                                    lambda msg: statuses.append(status_values(msg)),
                                    QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
     service = 'sim_node/set_parameters'

@@ -22,7 +22,7 @@ from herald_sim.analysis.summary import summarise
 from herald_sim.config import ConfigError
 from herald_sim.ros import frames
 from herald_sim.ros.interface import (
-    CUSTOM_DATA_PREFIX, FLOAT_TOPICS, SIM_NODE, STATUS_TOPIC, StatusKey)
+    CUSTOM_DATA_PREFIX, FLOAT_TOPICS, SIM_NODE_NAME, STATUS_TOPIC, StatusKey)
 from herald_sim.runtime.loop import CAPSIZED, ERROR, FINISHED
 from herald_sim.runtime.timeline import NANOSECONDS
 import numpy as np
@@ -56,12 +56,12 @@ def _stamp_ns(header: Any) -> int:
 
 EndStatus = Optional[Tuple[int, Dict[str, str]]]
 """The stamp and values of the first status that reports the run over, if any."""
-DIAGNOSTICS_TOPICS = ('/diagnostics', STATUS_TOPIC, 'status')
-"""Where a bag may hold the simulator's diagnostics: the standard topic, the
-interface's, and ``status`` (in the namespace) of bags written before they moved."""
+DIAGNOSTICS_TOPICS = (STATUS_TOPIC, 'status')
+"""Where a bag may hold the simulator's diagnostics: /diagnostics, and ``status`` (in
+the namespace) in bags written before they moved there."""
 
 
-def simulator_status(statuses: Any, sim_node: str = SIM_NODE) -> Optional[Dict[str, str]]:
+def simulator_status(statuses: Any, sim_node: str = SIM_NODE_NAME) -> Optional[Dict[str, str]]:
     """Return the values of the simulator's entry of a DiagnosticArray's statuses, if any."""
     for status in statuses:
         if status.name.rsplit('/', 1)[-1] == sim_node:

@@ -46,7 +46,6 @@ from contextlib import ExitStack
 from dataclasses import dataclass
 import functools
 from importlib import import_module
-from importlib.util import find_spec
 from pathlib import Path
 import struct
 import time
@@ -56,12 +55,12 @@ from diagnostic_msgs.msg import DiagnosticArray
 from herald_sim.bags.writer import BagExistsError, BagWriter, custom_data
 from herald_sim.config import ConfigError, load_scenario, scenario_setup
 from herald_sim.ros.interface import (
-    CLOCK_TOPIC, COMPRESSIONS, EVENTS_TOPIC, HERALD_NODES, PROGRESS_QOS, PROGRESS_TOPIC,
-    published_counts, RECORDED_TOPICS, ROSOUT_TOPIC, SIM_TOPICS, STATUS_TOPIC, StatusKey,
-    TF_TOPIC)
+    CLOCK_TOPIC, COMPRESSIONS, EVENTS_TOPIC, HERALD_NODES, LIVE_TF, PROGRESS_QOS,
+    PROGRESS_TOPIC, published_counts, RECORDED_TOPICS, ROSOUT_TOPIC, SIM_TOPICS, STATUS_TOPIC,
+    StatusKey, TF_TOPIC)
 from herald_sim.ros.node_main import (
-    declare_parameters, DOUBLE, EXIT_FAILURE, EXIT_OK, NodeError, parameter_error, read_once,
-    run_node, StopRequest, STRING, STRINGS)
+    declare_parameters, DOUBLE, EXIT_FAILURE, EXIT_OK, NodeError, NodeHelp, parameter_error,
+    read_once, run_node, StopRequest, STRING, STRINGS)
 from herald_sim.ros.qos import rclpy_qos
 from herald_sim.runtime.timeline import END_EVENT, NANOSECONDS, START_EVENT_PREFIX
 from rclpy.duration import Duration
@@ -242,8 +241,6 @@ class Recorder(Node):
         except OSError as error:
             raise parameter_error('recorder', 'output', f'cannot create {self.output}: '
                                   f'{error.strerror}') from None
-        self.sim_tf = find_spec('tf2_msgs') is not None
-        """Whether the simulator publishes /tf itself (tf2_msgs exists: a real install)."""
         self.sim_counts: Dict[str, int] = {}
         """The 'published' counts of the simulator's last diagnostics."""
         self.sim_time = SimTimeLog()
@@ -291,7 +288,7 @@ class Recorder(Node):
 
     def discover(self, stop: StopRequest) -> Optional[Dict[str, str]]:
         """Wait for a publisher on every topic; return each topic's type (None if stopped)."""
-        required = self.topics + ([TF_TOPIC] if self.sim_tf and TF_TOPIC not in self.topics
+        required = self.topics + ([TF_TOPIC] if LIVE_TF and TF_TOPIC not in self.topics
                                   else [])
         deadline = time.monotonic() + self.params['discovery_timeout_s']
         while True:
@@ -687,9 +684,22 @@ def _run(stop: StopRequest) -> int:
         executor.shutdown()
 
 
+HELP = NodeHelp(
+    usage='recorder [--help] --ros-args -p output:=DIR [-p NAME:=VALUE ...]',
+    summary="Record the simulator's topics into a rosbag2 (MCAP) bag until the player's "
+            "'end' event, SIGINT / SIGTERM, a new run or a dead simulator.",
+    parameters=PARAMETERS,
+    publishes=[(PROGRESS_TOPIC, 'rosgraph_msgs/msg/Clock', 'the newest sim time written')],
+    subscribes=[('every topic of the topics parameter', 'as offered', 'keep all')],
+    notes=['exit codes: 0 the bag is complete (end, SIGINT, SIGTERM); 1 messages missing, a '
+           'dead simulator or a write error (a full disk); 2 bad parameters (an existing '
+           'output among them); 3 a new run began (the bag holds the first); a killed '
+           "recorder's bag: herald-sim bag recover DIR"])
+
+
 def main(args: Optional[list] = None) -> int:
     """Record until the scenario ends, a new run begins, or SIGINT / SIGTERM."""
-    return run_node('recorder', _run, args)
+    return run_node('recorder', _run, args, HELP)
 
 
 if __name__ == '__main__':
