@@ -21,8 +21,9 @@ After each batch the newest sim time written goes out on recorder/progress, whic
 paces the simulator.  The simulator's entry of the diagnostics is the one that counts
 its /clock messages.  A diagnostics message identical to the last one written (same
 stamp, same count of published diagnostics: the simulator repeats its last one while
-paused) is written once; the simulator's diagnostics from before the first /clock
-recorded are not written (the run's first tick reports afresh).  The bag is written in
+paused) is written once; of the simulator's diagnostics from before the first /clock
+recorded only those of the run recorded are written (its paused status at t = 0), not
+those of runs before (a reset, a reload while the recorder waited).  The bag is written in
 chunks of at most half a second (``herald_sim.bags.writer``): a killed recorder loses
 no more, and ``herald-sim bag recover`` completes what it left.
 
@@ -268,7 +269,10 @@ class Recorder(Node):
         """How a new run showed ('' while none did)."""
         self._last_status_key: Optional[tuple] = None
         self._baseline: Optional[Tuple[int, Dict[str, int]]] = None
-        """Stamp and counts of the first diagnostics written (drops are counted from it)."""
+        """When the first diagnostics after the first /clock were published, and their
+        counts: drops are counted from them, by publication time."""
+        self._before_first_clock: List[tuple] = []
+        """The simulator's diagnostics from before the first /clock: (key, run, stamp, CDR)."""
         self._written_after: Dict[str, int] = {}
         self.end_seen_at: Optional[float] = None
         self.last_arrival = time.monotonic()
@@ -491,26 +495,34 @@ class Recorder(Node):
         else:
             stamp_ns = self.sim_time.stamp_at(published_ns)
         if status is not None:
-            if not self._accept_status(published_ns, status):
+            if not self._accept_status(published_ns, status, data):
                 return
-        elif (self._baseline is not None and stamp_ns > self._baseline[0]
+        elif (self._baseline is not None and published_ns > self._baseline[0]
               and feed.topic != self.status_topic):
             self._written_after[feed.topic] += 1
         if feed.topic == self.events_topic:
             self._note_event(data)
         self.writer.write(feed.topic, stamp_ns, data)
 
-    def _accept_status(self, published_ns: int, status: Status) -> bool:
-        """Check the simulator's diagnostics in publishing order; whether to write them."""
-        if self.first_clock_ns is None or published_ns < self.first_clock_ns:
-            return False  # from before the recording (the run's first tick reports afresh)
+    def _accept_status(self, published_ns: int, status: Status, data: bytes) -> bool:
+        """
+        Check the simulator's diagnostics in publishing order; whether to write them.
+
+        Those from before the first /clock recorded are held until the diagnostics after
+        it tell the run being recorded: the ones of that run are then written (the
+        paused status at the start of the run), those of earlier runs not.
+        """
         key = self._status_key(status)
         if key == self._last_status_key:
             return False
         stamp_ns, values = status
         run = values.get(StatusKey.RUN)
+        if self.first_clock_ns is None or published_ns < self.first_clock_ns:
+            self._before_first_clock.append((key, run, stamp_ns, data))
+            return False
         if self.run is None:
             self.run = run
+            self._write_before_first_clock(run)
         elif run != self.run:
             clocks = int(values.get(StatusKey.PUBLISHED_PREFIX + self.clock_topic, '1'))
             started_ns = self.sim_time.published_back(published_ns, clocks)
@@ -520,10 +532,19 @@ class Recorder(Node):
         self._last_status_key = key
         self.sim_counts = published_counts(values)
         if self._baseline is None:
-            self._baseline = (stamp_ns, dict(self.sim_counts))
+            self._baseline = (published_ns, dict(self.sim_counts))
         else:
             self._written_after[self.status_topic] += 1
         return True
+
+    def _write_before_first_clock(self, run: Optional[str]) -> None:
+        """Write the held diagnostics of ``run`` from before the first /clock, once each."""
+        written = set()
+        for key, held_run, stamp_ns, data in self._before_first_clock:
+            if held_run == run and key not in written:
+                self.writer.write(self.status_topic, stamp_ns, data)
+                written.add(key)
+        self._before_first_clock.clear()
 
     def _cut(self, published_ns: int, how: str) -> None:
         """Note a new run that began at ``published_ns``: nothing from then is written."""
@@ -606,6 +627,8 @@ class Recorder(Node):
         """Write what is left, close the bag, log the counts; return the exit code."""
         self.drain()
         self.release(final=True)
+        if self._before_first_clock and self.run is None:  # no run began: the last one's
+            self._write_before_first_clock(self._before_first_clock[-1][1])
         self.writer.set_custom_data(self.custom_data)
         self.writer.close()
         self._handles.close()
