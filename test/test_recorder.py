@@ -27,7 +27,7 @@ from rclpy.time import Time
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import get_typestore, Stores
 from rosgraph_msgs.msg import Clock
-from std_srvs.srv import Trigger
+from std_srvs.srv import SetBool, Trigger
 import yaml
 
 pytestmark = pytest.mark.slow
@@ -283,25 +283,41 @@ def test_rosout_entries_of_the_herald_nodes_only(nodes, probe, tmp_path):
 # ---------------------------------------------------------------- with sim_node
 
 def start_sim_and_recorder(nodes, tmp_path, probe, **recorder_params):
-    """Start sim_node (5x real time) and a recorder of its topics; wait until it records."""
+    """
+    Start sim_node (paused, then 5x real time) and a recorder of its topics.
+
+    sim_node resumes once the recorder records (a recorder joining a running simulator
+    has each topic from the moment its subscription matched: the first ticks ragged).
+    """
     nodes.start('sim_node', {'scenario': 'run04', 'real_time_factor': 5.0,
-                             'overrides': ['t_end_s=600']}, tmp_path / 'sim_node.log')
+                             'overrides': ['t_end_s=600'], 'start_paused': True},
+                tmp_path / 'sim_node.log')
     recorder, bag = start_recorder(nodes, tmp_path, topics=list(SIM_TOPICS),
                                    **recorder_params)
     clocks = []
     probe.node.create_subscription(Clock, CLOCK_TOPIC, clocks.append,
                                    rclpy_qos(QosProfile(depth=1000)))
-    probe.spin_until(lambda: len(clocks) > 50 and (bag / 'bag.mcap').exists(),
-                     timeout_s=30.0, what='sim_node and the recorder')
+    probe.spin_until(lambda: (bag / 'bag.mcap').exists(), timeout_s=30.0, what='the recorder')
+    pause = probe.node.create_client(SetBool, 'pause')
+    assert probe.call(pause, SetBool.Request(data=False)).success
+    probe.spin_until(lambda: len(clocks) > 50, timeout_s=30.0, what='ticks')
     return recorder, bag, clocks
 
 
-def assert_whole_ticks(messages: dict) -> list:
-    """Assert the bag holds whole ticks of one run, one after the other; return stamps."""
+def assert_whole_ticks(messages: dict, joined_late: bool = False) -> list:
+    """
+    Assert the bag holds whole ticks of one run, one after the other; return stamps.
+
+    ``joined_late``: the recorder joined a running simulator, so each topic begins when
+    its subscription matched; the ticks are whole from the first odom on.
+    """
     stamps = clock_stamps(messages)
     assert len(stamps) > 20
     assert all(b - a == TICK_NS for a, b in zip(stamps, stamps[1:]))
     odom = [stamp_ns(msg.header.stamp) for _, msg in messages['/odom']]
+    if joined_late:
+        assert stamps[0] <= odom[0] < stamps[0] + NS
+        stamps = [stamp for stamp in stamps if stamp >= odom[0]]
     assert odom == stamps or odom == stamps[:-1]  # the last tick may be cut after its clock
     return stamps
 
@@ -341,7 +357,6 @@ def test_a_killed_sim_node_ends_the_recording_with_exit_1(nodes, probe, tmp_path
 def test_sim_node_paused_is_alive_and_its_repeats_are_written_once(nodes, probe, tmp_path):
     """Paused, sim_node repeats its diagnostics: the recorder goes on and writes each once."""
     recorder, bag, _ = start_sim_and_recorder(nodes, tmp_path, probe, dead_timeout_s=1.5)
-    from std_srvs.srv import SetBool
     pause = probe.node.create_client(SetBool, 'pause')
     assert probe.call(pause, SetBool.Request(data=True)).success
     time.sleep(4.0)
@@ -408,7 +423,7 @@ def test_sigkilled_recorder_loses_at_most_the_last_second(nodes, probe, tmp_path
 def assert_closed_what_it_could(bag: Path) -> None:
     """Assert a bag stopped by a full disk is complete, but for its last seconds."""
     assert (bag / 'metadata.yaml').is_file()
-    assert_whole_ticks(read_bag(bag))
+    assert_whole_ticks(read_bag(bag), joined_late=True)
 
 
 def test_a_full_disk_stops_the_recorder_with_exit_1_and_a_readable_bag(
