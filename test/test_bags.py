@@ -106,6 +106,21 @@ def test_offline_bag_has_the_live_topics_types_and_counts(decoded):
     assert set(by_node(live[STATUS][1])) == {'/sim_node', '/scenario_player'}
 
 
+def test_live_rosout_holds_the_herald_nodes_entries_and_the_offline_ones(decoded):
+    """
+    The recorder keeps the herald nodes' /rosout entries, and no other node's.
+
+    The offline bag's entries (the player's events) are among them with the same log
+    (sim) time, name, level and text.
+    """
+    live, offline = decoded
+    entries = {(log_ns, log.name, log.level, log.msg) for log_ns, log in live[ROSOUT][1]}
+    assert {name for _, name, _, _ in entries} == {'sim_node', 'scenario_player', 'recorder'}
+    offline_entries = {(log_ns, log.name, log.level, log.msg)
+                       for log_ns, log in offline[ROSOUT][1]}
+    assert offline_entries and offline_entries <= entries
+
+
 def test_offline_bag_decodes_to_the_live_values(decoded):
     """Every message has the same stamps and values; statuses differ in wall-clock values."""
     live, offline = decoded

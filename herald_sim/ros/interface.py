@@ -145,3 +145,5 @@ PLAYER_NODE_NAME = 'scenario_player'
 """Default node names (also the logger names of their /rosout entries)."""
 EVENT_LOG_PREFIX = 'event: '
 """The player logs each event as this prefix and its text (INFO, on /rosout)."""
+HERALD_NODES = (SIM_NODE_NAME, PLAYER_NODE_NAME, 'recorder')
+"""The nodes whose /rosout entries a bag records (by logger name, namespace removed)."""
