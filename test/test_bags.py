@@ -112,15 +112,19 @@ def test_every_message_decodes_with_rosbags_and_mcap_ros2(bags, decoded):
 
 
 def test_transforms_and_marker_poses_have_unit_quaternions(decoded):
-    """Every /tf rotation and marker orientation is a unit quaternion; tf follows odom."""
+    """Every /tf rotation and marker orientation is a unit quaternion; tf follows odom in two
+    transforms, odom -> base_footprint -> base_link."""
     live, _ = decoded
     for (_, tf), (_, odom) in zip(live['/tf'][1], live['/odom'][1]):
-        transform = tf.transforms[0]
-        q = transform.transform.rotation
-        assert math.isclose(q.x ** 2 + q.y ** 2 + q.z ** 2 + q.w ** 2, 1.0, abs_tol=1e-12)
-        assert (transform.header.frame_id, transform.child_frame_id) == ('odom', 'base_link')
-        assert transform.header.stamp == odom.header.stamp
-        assert transform.transform.translation.x == odom.pose.pose.position.x
+        footprint, link = tf.transforms
+        assert (footprint.header.frame_id, footprint.child_frame_id) == \
+            ('odom', 'base_footprint')
+        assert (link.header.frame_id, link.child_frame_id) == ('base_footprint', 'base_link')
+        for transform in (footprint, link):
+            q = transform.transform.rotation
+            assert math.isclose(q.x ** 2 + q.y ** 2 + q.z ** 2 + q.w ** 2, 1.0, abs_tol=1e-12)
+            assert transform.header.stamp == odom.header.stamp
+        assert footprint.transform.translation.x == odom.pose.pose.position.x
     for _, array in live['/markers'][1]:
         for marker in array.markers:
             q = marker.pose.orientation

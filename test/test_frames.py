@@ -127,3 +127,32 @@ def test_functions_take_arrays() -> None:
     heel, heading = frames.heel_and_heading(frames.orientation(phi, psi, PITCH))
     assert heel == pytest.approx(phi)
     assert heading == pytest.approx(psi)
+
+
+@given(angles, headings, st.floats(-0.2, 0.2))
+def test_footprint_split_composes_to_the_orientation(phi: float, psi: float,
+                                                     pitch: float) -> None:
+    """q = q_yaw * q_roll_pitch to 1e-12; q_yaw turns about z only, q_roll_pitch not about z."""
+    q = frames.orientation(phi, psi, pitch)
+    q_yaw, q_roll_pitch = frames.footprint_split(q)
+    product = frames.quaternion_multiply(q_yaw, q_roll_pitch)
+    assert np.array(product) == pytest.approx(np.array(q), abs=1e-12)
+    for part in (q_yaw, q_roll_pitch):
+        assert math.fsum(c * c for c in part) == pytest.approx(1.0, abs=1e-12)
+    assert (q_yaw.x, q_yaw.y) == (0.0, 0.0)
+    roll, split_pitch, yaw = frames.euler_from_quaternion(q_roll_pitch)
+    assert yaw == pytest.approx(0.0, abs=1e-9)
+    assert (roll, split_pitch) == pytest.approx((phi, pitch), abs=1e-9)
+    # base_footprint's x axis is the ship's x axis projected on the water plane.
+    bow = rotate(q, [1.0, 0.0, 0.0])
+    footprint_x = rotate(q_yaw, [1.0, 0.0, 0.0])
+    assert footprint_x[:2] == pytest.approx(bow[:2] / math.hypot(*bow[:2]), abs=1e-9)
+    assert footprint_x[2] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_footprint_split_takes_arrays() -> None:
+    phi = np.linspace(-0.8, 0.8, 5)
+    q = frames.orientation(phi, np.linspace(-3.0, 3.0, 5), PITCH)
+    q_yaw, q_roll_pitch = frames.footprint_split(q)
+    assert np.array(frames.quaternion_multiply(q_yaw, q_roll_pitch)) == \
+        pytest.approx(np.array(q), abs=1e-12)

@@ -150,3 +150,24 @@ def specific_force(du: Real, dv: Real, u: Real, v: Real, r: Real, phi_rad: Real,
     is +g along the model's z (down), so a ship at rest reads +g along the world vertical.
     """
     return body_vector(du - v * r, dv + u * r, -gravity_m_s2, phi_rad)
+
+
+def quaternion_multiply(a: Quaternion, b: Quaternion) -> Quaternion:
+    """Return the Hamilton product a * b (rotate by b, then by a)."""
+    return Quaternion(a.w * b.x + a.x * b.w + a.y * b.z - a.z * b.y,
+                      a.w * b.y - a.x * b.z + a.y * b.w + a.z * b.x,
+                      a.w * b.z + a.x * b.y - a.y * b.x + a.z * b.w,
+                      a.w * b.w - a.x * b.x - a.y * b.y - a.z * b.z)
+
+
+def footprint_split(orientation: Quaternion) -> Tuple[Quaternion, Quaternion]:
+    """
+    Split a base_link orientation into (yaw, roll-pitch) with q = q_yaw * q_roll_pitch.
+
+    q_yaw turns odom into base_footprint (the heading on the water plane), q_roll_pitch
+    base_footprint into base_link (heel and trim): REP-120's footprint below the ship.
+    """
+    _, _, yaw = euler_from_quaternion(orientation)
+    q_yaw = Quaternion(0.0 * yaw, 0.0 * yaw, np.sin(0.5 * yaw), np.cos(0.5 * yaw))
+    inverse_yaw = Quaternion(-q_yaw.x, -q_yaw.y, -q_yaw.z, q_yaw.w)
+    return q_yaw, quaternion_multiply(inverse_yaw, Quaternion(*orientation))
