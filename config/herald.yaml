@@ -75,3 +75,14 @@ options:                      # MODEL.md §8: the reference reading
   ingress_latch_speed: V      # V | u compared with 0.9 V0
   jzz_scales_with_izz: false
   ingress_momentum_drag: 0.0  # c in X -= c q u (inflow accelerated to the ship's speed)
+display:                      # the drawn ship in Foxglove (3-D only; the equations never read it)
+  bow_overhang_m: 5.8         # bow front forward of L/2: length overall about 132 m (Spirit class) [C]
+  bow_entrance_fraction: 0.22 # the deck outline narrows to the bow front over 0.22 x LOA [C]
+  stem_rake_deg: 35.0         # stem rake from the vertical [C]
+  transom_breadth_fraction: 0.85  # transom breadth / B [C]
+  bow_door_width_m: 6.0       # bow door opening 6.0 m x 4.9 m (Hua, MODEL.md §5.1)
+  bow_door_height_m: 4.9
+  upper_deck_height_m: 5.3    # E deck above G deck, over the 4.9 m bow opening [C]
+  superstructure_height_m: 9.0          # passenger decks above E deck [C]
+  superstructure_length_fraction: 0.6   # of the length overall [C]
+  superstructure_aft_fraction: 0.17     # its aft end forward of the transom, of LOA [C]

@@ -16,6 +16,7 @@ from herald_sim.config import (
     CHOICES, ConfigError, describe, edge_key, format_keys, load_scenario)
 from herald_sim.config.schema import file_fields
 from herald_sim.model import particulars
+from herald_sim.model.display_particulars import DisplayParticulars
 from herald_sim.model.fields import CHOICE, ENTRIES, NUMBER, SECTION, spec_of, TEXT, TEXTS
 from herald_sim.model.particulars import ModelConfig, ModelOptions, resolve_derived
 from herald_sim.model.simulation import Command, IngressPhase, InitialState, Scenario
@@ -24,8 +25,8 @@ import yaml
 
 CONFIG = Path(__file__).resolve().parent.parent / 'config'
 CLASSES = (particulars.ShipParticulars, particulars.HullDerivatives,
-           particulars.RudderParticulars, ModelOptions, ModelConfig, InitialState,
-           IngressPhase, Command, Scenario)
+           particulars.RudderParticulars, ModelOptions, DisplayParticulars, ModelConfig,
+           InitialState, IngressPhase, Command, Scenario)
 
 
 def all_fields():

@@ -209,6 +209,7 @@ def checked_model(config: ModelConfig, origin: Origin, prefix: KeyPath = ()) -> 
         path = origin.blame(prefix + ('ship', 'deck_length_m'), prefix + ('ship', 'length_m'))
         raise origin.error(path, f'G-deck length {ship.deck_length_m:g} m is longer than the '
                                  f'ship, length_m = {ship.length_m:g} m')
+    _check_display(config, origin, prefix)
     resolved = resolve_derived(config)
     for section in file_fields(ModelConfig).fields:
         given, final = getattr(config, section.name), getattr(resolved, section.name)
@@ -220,6 +221,19 @@ def checked_model(config: ModelConfig, origin: Origin, prefix: KeyPath = ()) -> 
                     f'outside [{ff.low:.6g}, {ff.high:.6g}]: set a number, or change the '
                     'ship particulars'))
     return resolved
+
+
+def _check_display(config: ModelConfig, origin: Origin, prefix: KeyPath) -> None:
+    """Check that the drawn superstructure fits on the drawn hull."""
+    display = config.display
+    end = display.superstructure_aft_fraction + display.superstructure_length_fraction
+    if end > 1.0:
+        key = prefix + ('display',)
+        path = origin.blame(key + ('superstructure_length_fraction',),
+                            key + ('superstructure_aft_fraction',))
+        raise origin.error(path, (
+            f'superstructure_aft_fraction + superstructure_length_fraction = {end:g}: the '
+            'superstructure would end forward of the bow (at most 1)'))
 
 
 def _checked_scenario(scenario: Scenario, origin: Origin) -> Scenario:

@@ -208,4 +208,4 @@ def format_keys(rows: List[KeyInfo]) -> str:
 
 
 MODEL_SECTIONS = tuple(ff.key for ff in file_fields(ModelConfig).fields)
-"""Sections of a model file (ship, hull, rudder, options)."""
+"""Sections of a model file (ship, hull, rudder, options, display)."""

@@ -19,6 +19,7 @@ loading, or set the derived fields back to None before ``resolve_derived``.
 from dataclasses import dataclass, fields, replace
 from typing import Any, Dict, Optional
 
+from herald_sim.model.display_particulars import DisplayParticulars
 from herald_sim.model.fields import (
     check_choices, choice, derived, flag, quantity, section, spec_of)
 from herald_sim.model.units import DEGREE_RAD, knots_to_m_s, TONNE_KG
@@ -251,12 +252,15 @@ class ModelOptions:
 
 @dataclass(frozen=True)
 class ModelConfig:
-    """Everything the equations of motion need."""
+    """Everything the equations of motion need, and the ship's display dimensions."""
 
     ship: ShipParticulars = section('Main particulars and mass properties', ShipParticulars)
     hull: HullDerivatives = section('Nondimensional hull derivatives', HullDerivatives)
     rudder: RudderParticulars = section('MMG rudder data', RudderParticulars)
     options: ModelOptions = section('Readings of MODEL.md §8', ModelOptions)
+    display: DisplayParticulars = section(
+        'Dimensions of the drawn ship (3-D view only, not read by the equations)',
+        DisplayParticulars)
 
 
 def resolve_derived(config: ModelConfig) -> ModelConfig:
