@@ -26,6 +26,8 @@ import yaml
 
 SCENARIO = 'accident1987'
 WATER_DENSITY_KG_M3 = 1025.0
+DECK_PLANE = (0.0, 0.0, 5.7 + 1.11 - 9.73)
+"""A point of G deck in base_link: d + freeboard - KG (the deck water's open floor)."""
 pytestmark = pytest.mark.slow
 
 
@@ -72,7 +74,8 @@ def test_offline_bag_has_the_live_topics_types_and_counts(decoded):
     live, offline = decoded
     assert {t: (kind, len(msgs)) for t, (kind, msgs) in live.items()} == \
         {t: (kind, len(msgs)) for t, (kind, msgs) in offline.items()}
-    assert {'/tf', '/markers', '/analysis', '/odom', '/scenario/events'} <= set(live)
+    assert {'/tf', '/markers', '/markers/scene', '/analysis', '/odom',
+            '/scenario/events'} <= set(live)
     assert len(live['/scenario/events'][1]) == 7  # start, four entries, capsize, end
 
 
@@ -112,8 +115,7 @@ def test_every_message_decodes_with_rosbags_and_mcap_ros2(bags, decoded):
 
 
 def test_transforms_and_marker_poses_have_unit_quaternions(decoded):
-    """Every /tf rotation and marker orientation is a unit quaternion; tf follows odom in two
-    transforms, odom -> base_footprint -> base_link."""
+    """Every /tf rotation and marker orientation is a unit quaternion; /tf follows odom."""
     live, _ = decoded
     for (_, tf), (_, odom) in zip(live['/tf'][1], live['/odom'][1]):
         footprint, link = tf.transforms
@@ -144,9 +146,22 @@ def test_water_marker_holds_the_water_on_deck(decoded):
             assert volume == 0.0
             continue
         points = np.array([[p.x, p.y, p.z] for p in water.points]).reshape(-1, 3, 3)
-        assert mesh_volume_m3(points) == pytest.approx(volume, rel=0.01)
+        assert mesh_volume_m3(points, DECK_PLANE) == pytest.approx(volume, rel=0.01)
         checked += 1
     assert checked > 100
+
+
+def test_markers_are_at_most_a_tenth_of_the_bag(bags):
+    """The markers (every tick's water and text, the scene every 10 s) <= 10 % of the bytes."""
+    for bag in bags:
+        sizes = {}
+        (mcap_file,) = bag.glob('*.mcap')
+        with open(mcap_file, 'rb') as stream:
+            for _, channel, message in make_reader(stream).iter_messages():
+                sizes[channel.topic] = sizes.get(channel.topic, 0) + len(message.data)
+        markers = sizes['/markers'] + sizes['/markers/scene']
+        assert markers <= 0.10 * mcap_file.stat().st_size
+        assert sizes['/markers/scene'] < 0.25 * markers
 
 
 def test_layout_names_only_topics_the_bags_contain(decoded):

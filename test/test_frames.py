@@ -132,7 +132,7 @@ def test_functions_take_arrays() -> None:
 @given(angles, headings, st.floats(-0.2, 0.2))
 def test_footprint_split_composes_to_the_orientation(phi: float, psi: float,
                                                      pitch: float) -> None:
-    """q = q_yaw * q_roll_pitch to 1e-12; q_yaw turns about z only, q_roll_pitch not about z."""
+    """The split composes: q = q_yaw q_roll_pitch to 1e-12, q_yaw about z, the rest not."""
     q = frames.orientation(phi, psi, pitch)
     q_yaw, q_roll_pitch = frames.footprint_split(q)
     product = frames.quaternion_multiply(q_yaw, q_roll_pitch)

@@ -2,8 +2,7 @@
 
 import math
 
-from herald_sim.display.scene import (
-    deck_height_above_g_m, hull_blocks, mesh_volume_m3, water_triangles)
+from herald_sim.display.scene import deck_height_above_g_m, mesh_volume_m3, water_triangles
 from herald_sim.model.particulars import ShipParticulars
 import numpy as np
 import pytest
@@ -43,10 +42,13 @@ def test_no_water_no_mesh():
     assert mesh.shape == (0, 3, 3) and mesh_volume_m3(mesh) == 0.0
 
 
-def test_hull_spans_keel_to_g_deck():
-    """The hull block runs from the keel (KG below G) to G deck, with the main dimensions."""
-    hull, house = hull_blocks(SHIP)
-    assert hull.size_m[:2] == (SHIP.length_m, SHIP.breadth_m)
-    assert hull.center_m[2] - hull.size_m[2] / 2 == pytest.approx(-SHIP.kg_m)
-    assert hull.center_m[2] + hull.size_m[2] / 2 == pytest.approx(deck_height_above_g_m(SHIP))
-    assert house.center_m[2] - house.size_m[2] / 2 == pytest.approx(deck_height_above_g_m(SHIP))
+@pytest.mark.parametrize('heel_deg', [-36.0, -5.0, 20.0])
+def test_open_water_mesh_holds_the_volume_about_the_deck(heel_deg):
+    """Without its floor the mesh has fewer faces and, about the deck plane, the same volume."""
+    closed = water_triangles(SHIP, 470e3, math.radians(heel_deg))
+    open_mesh = water_triangles(SHIP, 470e3, math.radians(heel_deg), floor=False)
+    assert len(open_mesh) < len(closed)
+    deck = (0.0, 0.0, deck_height_above_g_m(SHIP))
+    volume = 470e3 / SHIP.water_density_kg_m3
+    assert mesh_volume_m3(open_mesh, about=deck) == pytest.approx(volume, rel=1e-9)
+    assert mesh_volume_m3(closed, about=(3.0, -2.0, 7.0)) == pytest.approx(volume, rel=1e-9)

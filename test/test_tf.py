@@ -48,7 +48,7 @@ def as_quaternion(rotation) -> frames.Quaternion:
 @given(st.floats(-1.4, 1.4), st.floats(-7.0, 7.0), st.floats(-5e3, 5e3),
        st.floats(-5e3, 5e3))
 def test_the_two_transforms_compose_to_the_odometry_pose(phi, psi, east, north):
-    """odom -> base_footprint -> base_link equals the odometry pose to 1e-12."""
+    """The two transforms odom -> base_footprint -> base_link compose to the odometry pose."""
     q = frames.orientation(phi, psi, frames.trim_pitch_rad(0.8, 126.1))
     tf = TYPESTORE.deserialize_cdr(tf_from_odometry(odometry_cdr(east, north, q)),
                                    'tf2_msgs/msg/TFMessage')

@@ -17,8 +17,8 @@ from herald_sim.bags.writer import BagWriter, custom_data, rosbags_qos
 from herald_sim.config import scenario_setup
 from herald_sim.model.simulation import Sample, Scenario
 from herald_sim.ros.interface import (
-    CLOCK_TOPIC, EVENTS_QOS, EVENTS_TOPIC, EVENTS_TYPE, MARKERS_TOPIC, SIM_TOPICS,
-    STATUS_TOPIC, STREAM_QOS)
+    CLOCK_TOPIC, EVENTS_QOS, EVENTS_TOPIC, EVENTS_TYPE, MARKERS_TOPIC, SCENE_QOS,
+    SCENE_TOPIC, SIM_TOPICS, STATUS_TOPIC, STREAM_QOS)
 from herald_sim.ros.messages import SimMessages
 from herald_sim.runtime.loop import Sink
 from herald_sim.runtime.offline import run, Trajectory
@@ -40,7 +40,8 @@ class BagSink(Sink):
         self.bag = bag
         self.messages = SimMessages(scenario)
         for topic, msgtype in SIM_TOPICS.items():
-            bag.add_topic(_absolute(topic), msgtype, [rosbags_qos(STREAM_QOS)])
+            qos = SCENE_QOS if topic == SCENE_TOPIC else STREAM_QOS
+            bag.add_topic(_absolute(topic), msgtype, [rosbags_qos(qos)])
         bag.add_topic(_absolute(EVENTS_TOPIC), EVENTS_TYPE, [rosbags_qos(EVENTS_QOS)])
         self._sim_topics = [_absolute(topic) for topic in SIM_TOPICS]
 
@@ -55,9 +56,12 @@ class BagSink(Sink):
             self.bag.write(_absolute(topic), stamp_ns, serialize_message(msg))
 
     def markers(self, stamp_ns: int, sample: Sample) -> None:
-        """Write the markers."""
+        """Write the markers, and the scene when it is due."""
         self.bag.write(_absolute(MARKERS_TOPIC), stamp_ns,
                        serialize_message(self.messages.fill_markers(stamp_ns, sample)))
+        scene = self.messages.fill_scene(stamp_ns, sample)
+        if scene is not None:
+            self.bag.write(_absolute(SCENE_TOPIC), stamp_ns, serialize_message(scene))
 
     def status(self, stamp_ns: int, sample: Sample, paused: bool, error: str) -> None:
         """Write a status with the counts a live simulator would report."""

@@ -54,6 +54,7 @@ def water_polyhedron_triangles(
     heel_rad: float,
     tan_trim: float = DEFAULT_TAN_TRIM,
     deck: BoxDeck = DEFAULT_DECK,
+    floor: bool = True,
 ) -> np.ndarray:
     """
     Return a closed triangle mesh of the water body in deck coordinates, shape (N, 3, 3).
@@ -65,7 +66,10 @@ def water_polyhedron_triangles(
     sum(a . (b x c)) / 6, is then +V. The deck frame (forward, starboard, up) is
     physically left-handed. To display the mesh in a right-handed frame such as ROS FLU,
     map (xi, eta, zeta) -> (xi, -eta, zeta) and reverse the vertex order of each
-    triangle. For V = 0 the result has shape (0, 3, 3).
+    triangle. For V = 0 the result has shape (0, 3, 3). Without ``floor`` the wetted
+    deck is left out (it lies on the deck, which a drawing shows anyway): the mesh is then
+    open there, and its divergence-theorem volume about a point of the deck plane is
+    still +V.
 
     :raises ValueError: for inadmissible inputs, as ``box_deck.water_body``.
     """
@@ -82,7 +86,8 @@ def water_polyhedron_triangles(
     top = np.column_stack([poly, depth])
     triangles = []
     for i in range(1, count - 1):
-        triangles.append((bottom[0], bottom[i + 1], bottom[i]))
+        if floor:
+            triangles.append((bottom[0], bottom[i + 1], bottom[i]))
         triangles.append((top[0], top[i], top[i + 1]))
     for i in range(count):
         j = (i + 1) % count

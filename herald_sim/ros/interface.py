@@ -20,6 +20,10 @@ PROGRESS_TOPIC = 'recorder/progress'
 RUDDER_CMD_TOPIC = 'rudder_cmd'
 THROTTLE_CMD_TOPIC = 'throttle_cmd'
 MARKERS_TOPIC = 'markers'
+"""visualization_msgs/MarkerArray at every marker tick: the deck water and the text line."""
+SCENE_TOPIC = 'markers/scene'
+"""visualization_msgs/MarkerArray, latched, every 10 s of sim time: the drawn ship, the
+sea and the track so far (``herald_sim.ros.markers``)."""
 ANALYSIS_TOPIC = 'analysis'
 FLOAT_TOPICS = ('heel', 'water_on_deck', 'moments/water', 'moments/turning',
                 'moments/restoring', 'rudder_angle')
@@ -32,6 +36,7 @@ STATE_TOPICS: Dict[str, str] = {
 SIM_TOPICS: Dict[str, str] = {
     CLOCK_TOPIC: 'rosgraph_msgs/msg/Clock', **STATE_TOPICS,
     MARKERS_TOPIC: 'visualization_msgs/msg/MarkerArray',
+    SCENE_TOPIC: 'visualization_msgs/msg/MarkerArray',
     STATUS_TOPIC: 'diagnostic_msgs/msg/DiagnosticArray'}
 """Every topic the simulator publishes, with its type."""
 EVENTS_TYPE = 'std_msgs/msg/String'
@@ -54,6 +59,8 @@ class QosProfile:
 STREAM_QOS = QosProfile(depth=1000, transient_local=True)
 """The simulator's topics: reliable; the last 1000 messages stay available to late
 subscribers that ask for them (transient local)."""
+SCENE_QOS = QosProfile(depth=1, transient_local=True)
+"""markers/scene: latched, a late subscriber gets the ship at once."""
 COMMAND_QOS = QosProfile(depth=10)
 EVENTS_QOS = QosProfile(depth=100, transient_local=True)
 STATUS_SUBSCRIPTION_QOS = QosProfile(depth=100)

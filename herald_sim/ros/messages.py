@@ -46,7 +46,7 @@ class SimMessages:
     """The messages of a run, allocated once and refilled in place."""
 
     def __init__(self, scenario: Scenario, odom_frame: str = 'odom',
-                 base_frame: str = 'base_link') -> None:
+                 base_frame: str = 'base_link', footprint_frame: str = 'base_footprint') -> None:
         self.stamp = Time()
         """Shared by every header of a tick and its clock: set once per tick."""
         self.clock = Clock(clock=self.stamp)
@@ -73,7 +73,7 @@ class SimMessages:
         ship = scenario.config.ship
         self._restoring_scale_n_m = ship.weight_n * ship.gm_m
         self._pitch_rad = frames.trim_pitch_rad(ship.trim_by_head_m, ship.length_m)
-        self._markers = ShipMarkers(ship, odom_frame, base_frame)
+        self._markers = ShipMarkers(scenario.config, odom_frame, base_frame, footprint_frame)
 
     def fill_clock(self, stamp_ns: int) -> Clock:
         """Set the tick's stamp (shared by every header of the tick); return the clock."""
@@ -119,8 +119,17 @@ class SimMessages:
         return self.by_topic
 
     def fill_markers(self, stamp_ns: int, sample: Sample) -> MarkerArray:
-        """Fill the ship's markers at ``stamp_ns``."""
-        return self._markers.fill(sample.state, stamp(stamp_ns))
+        """Fill the ``markers`` of a marker tick at ``stamp_ns`` (deck water, text)."""
+        return self._markers.fill(sample.state, sample.time_s, stamp_ns, stamp(stamp_ns))
+
+    def fill_scene(self, stamp_ns: int, sample: Sample) -> Optional[MarkerArray]:
+        """
+        Return the ``markers/scene`` of a marker tick if one is due, else None.
+
+        Call it after ``fill_markers`` at every marker tick: the scene (ship, sea, track)
+        is due at the first marker tick of every ``markers.SCENE_PERIOD_S`` of sim time.
+        """
+        return self._markers.scene(sample.time_s, stamp(stamp_ns))
 
     def status(self, stamp_ns: int, sample: Sample, counts: Mapping[str, int], *,
                paused: bool = False, error: str = '', node_name: str = 'sim_node',

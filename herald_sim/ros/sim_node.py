@@ -38,8 +38,8 @@ from herald_sim.model.integrators import INTEGRATORS
 from herald_sim.model.simulation import Sample, Simulator
 from herald_sim.ros.frames import model_rudder_from_ros
 from herald_sim.ros.interface import (
-    CLOCK_TOPIC, COMMAND_QOS, MARKERS_TOPIC, PROGRESS_TOPIC, RUDDER_CMD_TOPIC, STATE_TOPICS,
-    STATUS_TOPIC, STREAM_QOS, THROTTLE_CMD_TOPIC)
+    CLOCK_TOPIC, COMMAND_QOS, MARKERS_TOPIC, PROGRESS_TOPIC, RUDDER_CMD_TOPIC, SCENE_QOS,
+    SCENE_TOPIC, STATE_TOPICS, STATUS_TOPIC, STREAM_QOS, THROTTLE_CMD_TOPIC)
 from herald_sim.ros.messages import SimMessages
 from herald_sim.ros.node_main import (
     declare_parameters, parameter_error, rejected, run_node, StopRequest)
@@ -175,6 +175,8 @@ class SimNode(Node, Sink):
             topic: self.create_publisher(STATE_TYPES[msgtype], topic, stream_qos)
             for topic, msgtype in STATE_TOPICS.items()}
         self._markers_publisher = self.create_publisher(MarkerArray, MARKERS_TOPIC, stream_qos)
+        self._scene_publisher = self.create_publisher(MarkerArray, SCENE_TOPIC,
+                                                      rclpy_qos(SCENE_QOS))
         self._status_publisher = self.create_publisher(DiagnosticArray, STATUS_TOPIC,
                                                        stream_qos)
         command_qos = rclpy_qos(COMMAND_QOS)
@@ -311,7 +313,7 @@ class SimNode(Node, Sink):
 
     def _topic_names(self):
         publishers = [self._clock_publisher, *self._state_publishers.values(),
-                      self._markers_publisher, self._status_publisher]
+                      self._markers_publisher, self._scene_publisher, self._status_publisher]
         return [publisher.topic_name for publisher in publishers]
 
     @property
@@ -353,6 +355,10 @@ class SimNode(Node, Sink):
         """Publish the markers."""
         self._markers_publisher.publish(self.messages.fill_markers(stamp_ns, sample))
         self.published[self._markers_publisher.topic_name] += 1
+        scene = self.messages.fill_scene(stamp_ns, sample)
+        if scene is not None:
+            self._scene_publisher.publish(scene)
+            self.published[self._scene_publisher.topic_name] += 1
 
     def status(self, stamp_ns: int, sample: Sample, paused: bool, error: str) -> None:
         """Publish the status, with the counts and the wall-clock real-time factor."""
