@@ -27,6 +27,9 @@
   <!-- The bag writer/readers rosbags, mcap and mcap-ros2-support have no
        rosdep key that we could verify; they are installed from PyPI with the
        exact versions in requirements.txt (scripts/setup.sh). -->
+  <!-- foxglove_bridge and herald-sim live with its foxglove option need the official Foxglove SDK,
+       PyPI foxglove-sdk==0.30.3 (requirements.txt): ros/rosdistro has no rosdep key for
+       it (rosdep/python.yaml, August 2026), so it is declared here and installed by pip. -->
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>

@@ -48,6 +48,7 @@ setup(
             'sim_node = herald_sim.ros.sim_node:main',
             'scenario_player = herald_sim.ros.scenario_player:main',
             'recorder = herald_sim.ros.recorder:main',
+            'foxglove_bridge = herald_sim.ros.foxglove_bridge:main',
             'herald-sim = herald_sim.cli:main',
         ],
     },

@@ -128,7 +128,61 @@ def build_parser() -> argparse.ArgumentParser:
     replay.add_argument('--timeout', type=float, default=None,
                         help='wall-clock limit of the run in s (default: scenario end + 120)')
     _add_scenario_arguments(replay)
+    _add_live_parser(sub, formatter)
     return parser
+
+
+# --- herald-sim live (H-VIS) --------------------------------------------------------
+
+def port_number(text: str) -> int:
+    """Parse --port: a TCP port, 0 (any free port) to 65535."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{text!r} is not a port number') from None
+    if not 0 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f'{text!r}: expected a port in [0, 65535]')
+    return value
+
+
+def real_time_factor(text: str) -> float:
+    """Parse --real-time-factor: a finite factor in (0, 100]."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{text!r} is not a number') from None
+    if not (math.isfinite(value) and 0.0 < value <= 100.0):
+        raise argparse.ArgumentTypeError(f'{text!r}: expected a factor in (0, 100]')
+    return value
+
+
+def _add_live_parser(sub: Any, formatter: Any) -> None:
+    live = sub.add_parser('live', formatter_class=formatter,
+                          help='run a scenario live through the ROS 2 nodes, optionally '
+                               'with the Foxglove bridge',
+                          description='Run a scenario live in your ROS domain (sim_node '
+                                      'and scenario_player) until Ctrl-C; with --foxglove '
+                                      'also serve it to Foxglove over its WebSocket '
+                                      'protocol, starting the run when a client connects.')
+    live.add_argument('scenario', help=SCENARIO_HELP)
+    live.add_argument('--foxglove', action='store_true',
+                      help='serve the run to Foxglove (foxglove_bridge in this process)')
+    live.add_argument('--port', type=port_number, default=8765, help='Foxglove WebSocket port')
+    live.add_argument('--host', default='127.0.0.1',
+                      help='address to listen on (another than 127.0.0.1 opens the view '
+                           'to your network)')
+    live.add_argument('--real-time-factor', type=real_time_factor, default=1.0,
+                      help='sim seconds per wall second')
+    _add_scenario_arguments(live)
+
+
+def _command_live(args: argparse.Namespace) -> int:
+    live = _module('herald_sim.ros.live', 'herald-sim live')
+    return live.live(args.scenario, args.foxglove, args.host, args.port,
+                     args.real_time_factor, args.set, args.model_file)
+
+
+# --- end of herald-sim live ---------------------------------------------------------
 
 
 def _run_one(args: argparse.Namespace, name: str, out: Path,
@@ -199,7 +253,7 @@ def _command_replay(args: argparse.Namespace) -> int:
 
 
 COMMANDS = {'run': _command_run, 'runs': _command_runs, 'report': _command_report,
-            'replay': _command_replay}
+            'replay': _command_replay, 'live': _command_live}
 
 
 def main(argv: Optional[List[str]] = None) -> int:

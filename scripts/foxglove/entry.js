@@ -35,6 +35,10 @@
   }
 
   const params = new URL(window.location.href).searchParams;
+  // Start with the side bars closed: the layout's panels get the whole window.
+  localStorage.setItem('fox.workspace', JSON.stringify({
+    state: { sidebarItem: null, leftSidebarOpen: false, rightSidebarOpen: false }, version: 0,
+  }));
   const layouts = [];
   const layoutUrl = params.get('layout');
   if (layoutUrl) {
@@ -46,7 +50,12 @@
       id: LAYOUT_ID, name: layoutUrl.split('/').pop(), permission: 'CREATOR_WRITE',
       baseline: { data, savedAt: now }, working: undefined, syncInfo: undefined,
     });
-    localStorage.setItem('studio.profile-data', JSON.stringify({ currentLayoutId: LAYOUT_ID }));
+    // Select it, and mark the panels' onboarding tips as seen (they would cover the view).
+    const panelTypes = Object.keys(data.configById ?? {}).map((id) => id.split('!')[0]);
+    localStorage.setItem('studio.profile-data', JSON.stringify({
+      currentLayoutId: LAYOUT_ID,
+      onboarding: { settingsTooltipShownForPanelTypes: panelTypes },
+    }));
   }
 
   await waitForFonts();

@@ -81,12 +81,15 @@ class RangeRequestHandler(SimpleHTTPRequestHandler):
         with open(path, 'rb') as stream:
             stream.seek(first)
             remaining = last - first + 1
-            while remaining > 0:
-                block = stream.read(min(CHUNK_BYTES, remaining))
-                if not block:
-                    break
-                self.wfile.write(block)
-                remaining -= len(block)
+            try:
+                while remaining > 0:
+                    block = stream.read(min(CHUNK_BYTES, remaining))
+                    if not block:
+                        break
+                    self.wfile.write(block)
+                    remaining -= len(block)
+            except (BrokenPipeError, ConnectionResetError):
+                pass  # the reader cancelled (the app aborts reads it no longer needs)
 
     def copyfile(self, source, outputfile) -> None:
         """Copy a whole file; a client that hangs up is not an error."""
