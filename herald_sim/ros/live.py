@@ -28,7 +28,7 @@ POLL_S = 0.1
 def live(scenario: str, foxglove: bool = False, host: str = '127.0.0.1', port: int = 8765,
          real_time_factor: float = 1.0, overrides: Sequence[str] = (),
          model_file: Optional[Path] = None) -> int:
-    """Run a scenario live (see the module docstring) until Ctrl-C; return the exit code."""
+    """Run a scenario through the nodes (see the module docstring) until Ctrl-C; exit code."""
     try:
         load_scenario(scenario, model_file, overrides)
         scenario_file = str(scenario_path(scenario))
