@@ -46,6 +46,7 @@ from herald_sim.ros.node_main import (
 from herald_sim.ros.qos import rclpy_qos
 from herald_sim.ros.ws_compat import SubprotocolProxy
 from rcl_interfaces.msg import IntegerRange, ParameterType
+from rclpy.context import Context
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -145,8 +146,10 @@ class FoxgloveBridge(Node, ServerListener):
     """The bridge node (see the module docstring)."""
 
     def __init__(self, on_subscribed: Optional[Callable[[], None]] = None,
-                 parameter_overrides: Sequence[Parameter] = ()) -> None:
-        super().__init__('foxglove_bridge', parameter_overrides=list(parameter_overrides))
+                 parameter_overrides: Sequence[Parameter] = (),
+                 context: Optional[Context] = None) -> None:
+        super().__init__('foxglove_bridge', parameter_overrides=list(parameter_overrides),
+                         context=context)
         self.params = declare_parameters(self, PARAMETERS)
         self.on_subscribed = on_subscribed
         """Called once, when a Foxglove client first subscribes to a topic."""

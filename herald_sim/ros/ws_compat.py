@@ -24,7 +24,8 @@ MAX_HEAD_BYTES = 16 * 1024
 HANDSHAKE_TIMEOUT_S = 10.0
 MAX_CONNECTIONS = 32
 CHUNK_BYTES = 1 << 16
-PROTOCOL_HEADER = re.compile(rb'^(sec-websocket-protocol:)(.*)$', re.IGNORECASE | re.MULTILINE)
+PROTOCOL_HEADER = re.compile(rb'^(sec-websocket-protocol:)([^\r\n]*)',
+                             re.IGNORECASE | re.MULTILINE)
 
 
 def rename_protocol(head: bytes, old: bytes, new: bytes) -> Tuple[bytes, bool]:

@@ -17,7 +17,7 @@ screenshots (``picture.py``).  For each view it checks:
   start-up warnings of the 3D panel before the first /tf (a frame not found yet);
 - in the 3D view, measured from the picture: the horizon is level (the camera does not
   roll with the ship), the hull's deck line against the waterline shows the heel the
-  camera should show (within 25 % + 2 deg), and the deck water is in view, on the low side.
+  camera should show (within 10 % + 2 deg), and the deck water is in view, on the low side.
 
 The seek times are counted from the bag's first message (its sim-time origin, whatever
 it is).  Screenshots and report.json go to --out (default out/foxglove_check).  Exit 0
@@ -58,10 +58,12 @@ MIN_PLOT_LINE_PIXELS = 150
 MIN_HULL_PIXELS = 300
 MIN_SEA_FRACTION = 0.25
 MAX_HORIZON_DEG = 2.0
-HEEL_TOLERANCE = (0.15, 2.0)
-"""|seen - expected| <= 0.15 |expected| + 2 deg."""
+HEEL_TOLERANCE = (0.10, 2.0)
+"""|seen - expected| <= 0.10 |expected| + 2 deg."""
 MIN_HEEL_TO_MEASURE_DEG = 10.0
 MIN_WATER_T = 100.0
+LIVE_DOMAIN_IDS = range(200, 230)
+"""Private ROS domains of the live view (the tests use 40-99, the replays 100-199)."""
 LIVE_LAG_WARNING = ('Message receiveTime very different from player.currentTime; without '
                     'updating lastSeekTime ')
 MAX_LIVE_LAG_S = 5.0
@@ -99,6 +101,7 @@ class Result:
     name: str
     failures: List[str] = field(default_factory=list)
     measured: Dict[str, Any] = field(default_factory=dict)
+    skipped: List[str] = field(default_factory=list)
 
     def check(self, holds: bool, what: str) -> None:
         """Record a failure unless ``holds``."""
@@ -322,11 +325,19 @@ def check_console(result: Result, report: Dict[str, Any], live: bool = False) ->
         result.measured['live lag s (max)'] = max(lags)
 
 
+def skipped_panels(layout: Dict[str, Any], skip_topics: List[str]) -> List[str]:
+    """Return the panels that show only topics this version of the package does not make."""
+    return [panel_id for panel_id, paths in layout_topics(layout).items()
+            if paths and all(path.split('.')[0] in skip_topics for path in paths)]
+
+
 def check_panels(result: Result, report: Dict[str, Any], screenshot: Any,
                  layout: Dict[str, Any]) -> Optional[Any]:
     """Every panel on the screen and with data; return the 3D view's pixels."""
     view = None
     for panel_id in layout['configById']:
+        if panel_id in result.skipped:
+            continue
         box = report.get('panels', {}).get(panel_id)
         if box is None:
             result.failures.append(f'{panel_id}: not on the screen')
@@ -396,9 +407,10 @@ def check_ship(result: Result, view: Any, heel_rad: float, water_kg: float,
 
 
 def check_view(view: View, out: Path, server: Server, bags: Dict[str, BagData],
-               layout: Dict[str, Any], layout_url: str) -> Result:
+               layout: Dict[str, Any], layout_url: str, skip_topics: List[str]) -> Result:
     """Take and check one view."""
     result = Result(view.name)
+    result.skipped = skipped_panels(layout, skip_topics) if view.source != 'live' else []
     panels = list(layout['configById'])
     camera = next(c['cameraState'] for p, c in layout['configById'].items()
                   if p.startswith(THREE_D + '!'))
@@ -406,6 +418,8 @@ def check_view(view: View, out: Path, server: Server, bags: Dict[str, BagData],
         return check_live(view, out, layout, layout_url, bags, result, camera)
     bag = bags[view.source]
     for panel_id, paths in layout_topics(layout).items():
+        if panel_id in result.skipped:
+            continue
         for path in paths:
             problem = resolve(path, bag)
             result.check(problem is None, f'{panel_id}: {problem}')
@@ -429,7 +443,7 @@ def check_live(view: View, out: Path, layout: Dict[str, Any], layout_url: str,
                bags: Dict[str, BagData], result: Result, camera: Dict[str, Any]) -> Result:
     """Run the scenario live with its Foxglove bridge, watch it to its end and check."""
     port = free_port()
-    env = {**os.environ, 'ROS_DOMAIN_ID': str(100 + port % 100),
+    env = {**os.environ, 'ROS_DOMAIN_ID': str(LIVE_DOMAIN_IDS[port % len(LIVE_DOMAIN_IDS)]),
            'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
     live = subprocess.Popen([str(Path(sys.executable).parent / 'herald-sim'), 'live',
                              view.scenario, '--foxglove', '--port', str(port)], env=env,
@@ -480,6 +494,10 @@ def main() -> int:
     parser.add_argument('--layout', type=Path, default=LAYOUT)
     parser.add_argument('--views', nargs='*', default=[v.name for v in VIEWS],
                         help='views to check (default: all)')
+    parser.add_argument('--skip-topic', action='append', default=[], metavar='TOPIC',
+                        help='a topic the package does not write into its bags yet: the '
+                             'bag views skip the panels that show only it (listed as '
+                             'skipped in the report)')
     args = parser.parse_args()
     if not (TOOLS / 'node_modules' / '@foxglove' / 'studio-base').is_dir():
         print('check.py: error: the Foxglove app is not installed: run '
@@ -500,17 +518,18 @@ def main() -> int:
         server = Server(root)
         try:
             layout_url = f'{server.url}layout.json'
-            results = [check_view(view, out, server, bags, layout, layout_url)
-                       for view in views]
+            results = [check_view(view, out, server, bags, layout, layout_url,
+                                  args.skip_topic) for view in views]
         finally:
             server.stop()
     summary = {'wall_s': round(time.monotonic() - started, 1),
                'views': [{'name': r.name, 'ok': not r.failures, 'failures': r.failures,
-                          'measured': r.measured, 'screenshot': str(out / f'{r.name}.png')}
-                         for r in results]}
+                          'skipped panels': r.skipped, 'measured': r.measured,
+                          'screenshot': str(out / f'{r.name}.png')} for r in results]}
     (out / 'report.json').write_text(json.dumps(summary, indent=1))
     for r in results:
-        print(f'{r.name}: {"ok" if not r.failures else "FAILED"}')
+        skipped = f' (skipped: {", ".join(r.skipped)})' if r.skipped else ''
+        print(f'{r.name}: {"ok" if not r.failures else "FAILED"}{skipped}')
         for failure in r.failures:
             print(f'  - {failure}')
     print(f'foxglove check: {summary["wall_s"]} s, report {out / "report.json"}')

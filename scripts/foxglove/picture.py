@@ -134,7 +134,8 @@ def transom(hull: np.ndarray, submerged: np.ndarray,
     (within ``reach`` pixels): the waterline.  Going up from there through the hull's
     pixels, the first pixel that is not hull is above the deck edge.  The heeled high
     side's shell, which an elevated camera also sees, rises from the transom's upper
-    corner and is not reached this way: the deck lies between.
+    corner and is not reached this way: the deck lies between.  Of the two sides of the
+    highest corner, the longer is the deck edge (the other is the transom's side).
     """
     below = np.zeros_like(submerged)
     for step in range(1, reach + 1):
@@ -150,8 +151,16 @@ def transom(hull: np.ndarray, submerged: np.ndarray,
             top -= 1
         waterline_rows.append(row)
         edge_rows.append(top)
-    keep_columns, keep_water = _trimmed(columns.astype(float), np.array(waterline_rows, float))
-    _, keep_edge = _trimmed(columns.astype(float), np.array(edge_rows, float))
+    if not edge_rows:
+        empty = np.zeros(0)
+        return empty, empty, empty
+    # The deck edge runs from the transom's highest corner down to the water on one side;
+    # on the other, the top is the transom's side edge, shorter: keep the longer side.
+    highest = int(np.argmin(edge_rows))
+    part = slice(0, highest + 1) if highest + 1 >= len(columns) - highest else slice(highest, None)
+    columns = columns[part].astype(float)
+    keep_columns, keep_water = _trimmed(columns, np.array(waterline_rows[part], float))
+    _, keep_edge = _trimmed(columns, np.array(edge_rows[part], float))
     return keep_columns, keep_water, keep_edge
 
 
