@@ -17,6 +17,7 @@ from herald_sim.bags.offline import run_with_bag
 from herald_sim.bags.replay import replay
 from herald_sim.config import config_dir, load_scenario
 from herald_sim.display.scene import mesh_volume_m3
+from herald_sim.ros import interface
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 import numpy as np
@@ -164,12 +165,16 @@ def test_markers_are_at_most_a_tenth_of_the_bag(bags):
         assert sizes['/markers/scene'] < 0.25 * markers
 
 
-def test_layout_names_only_topics_the_bags_contain(decoded):
-    """The shipped Foxglove layout parses and plots only topics and fields that exist."""
-    layout = json.loads((config_dir() / 'foxglove' / 'herald_layout.json').read_text())
+@pytest.mark.parametrize('name', ['herald_layout.json', 'herald_live_layout.json'])
+def test_layout_names_only_topics_the_bags_contain(decoded, name):
+    """The shipped Foxglove layouts parse and plot only topics and fields that exist."""
+    layout = json.loads((config_dir() / 'foxglove' / name).read_text())
     live, _ = decoded
     named = set()
     for panel_id, config in layout['configById'].items():
+        if panel_id.startswith('Publish!'):
+            assert config['topicName'].lstrip('/') in ('rudder_cmd', 'throttle_cmd')
+            continue
         for path in config.get('paths', []):
             topic, _, field = path['value'].partition('.')
             named.add(topic)
@@ -177,8 +182,11 @@ def test_layout_names_only_topics_the_bags_contain(decoded):
                 index = int(field[len('data['):-1])
                 assert index < len(FIELDS), panel_id
         named.update(config.get('topics', {}))
-        if 'topicPath' in config:
-            named.add(config['topicPath'])
+        for key in ('topicPath', 'topicToRender'):
+            if key in config:
+                named.add(config[key])
+    if not hasattr(interface, 'ROSOUT_TOPIC'):
+        named.discard('/rosout')  # the Log panel's: bags hold /rosout once the nodes write it
     assert named and named <= set(live)
     analysis = live['/analysis'][1][0][1]
     assert analysis.layout.dim[0].label.split(',') == list(FIELDS)

@@ -114,3 +114,10 @@ def test_apparent_heel_of_the_layout_camera_is_smaller_but_close():
     camera = picture.Camera(distance=150.0, phi_deg=75.0, theta_offset_deg=104.0)
     seen = picture.apparent_heel_deg(-36.5, camera, -63.05, 9.65, -2.92, -4.03)
     assert 0.85 * 36.5 < seen < 36.5
+
+
+def test_the_layouts_are_the_ones_make_layouts_writes():
+    """config/foxglove/*.json are generated (scripts/foxglove/make_layouts.py --check)."""
+    import make_layouts
+    for path, text in make_layouts.texts().items():
+        assert path.read_text() == text, f'{path}: run scripts/foxglove/make_layouts.py'

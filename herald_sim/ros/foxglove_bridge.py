@@ -18,7 +18,8 @@ so a live view is the replay of a bag:
 - client publishing: Foxglove's Publish panel may send std_msgs/Float64 JSON
   (``{"data": 0.3}``) on ``rudder_cmd`` and ``throttle_cmd`` (the simulator's command
   topics; rad, port helm positive, and throttle) and on nothing else; each message is
-  checked in O(1) (size, JSON, a finite number) before it is published.
+  checked in O(1) (size, JSON, a finite number) before it is published, and logged
+  (at most once a second).
 
 It listens on 127.0.0.1 unless ``host`` asks for another address, under both names of
 the protocol (``foxglove.sdk.v1`` and, for Foxglove Studio 1.x, ``foxglove.websocket.v1``:
@@ -33,7 +34,7 @@ import json
 import math
 import struct
 import threading
-from typing import Any, Callable, Deque, Dict, List, Optional, Sequence, Tuple
+from typing import Any, Callable, Deque, Dict, List, Optional, Sequence, Set, Tuple
 
 import foxglove
 from foxglove import Capability, Channel, Schema
@@ -163,6 +164,7 @@ class FoxgloveBridge(Node, ServerListener):
         """The log time of the last message offered: the clients' clock never runs back."""
         self._derive_tf = False
         self._client_channels: Dict[Tuple[int, int], str] = {}
+        self._announced: Set[Tuple[int, str]] = set()
         self._refused = 0
         self._last_warning = 0.0
         self.server = foxglove.start_server(
@@ -251,7 +253,9 @@ class FoxgloveBridge(Node, ServerListener):
         if (topic in self.commands and channel.encoding == 'json'
                 and channel.schema_name in COMMAND_SCHEMAS):
             self._client_channels[(client.id, channel.id)] = topic
-            self.get_logger().info(f'Foxglove client {client.id} publishes on {topic}')
+            if (client.id, topic) not in self._announced:  # panels advertise again and again
+                self._announced.add((client.id, topic))
+                self.get_logger().info(f'Foxglove client {client.id} may publish on {topic}')
         else:  # the 3D panel offers its click tools' topics: not an error until used
             self.get_logger().debug(f'client channel {channel.topic!r} not taken: only '
                                     f'std_msgs/msg/Float64 JSON on {", ".join(COMMAND_TOPICS)}')
@@ -270,6 +274,8 @@ class FoxgloveBridge(Node, ServerListener):
                          f'{" or ".join(COMMAND_TOPICS)}')
             return
         self.commands[topic].publish(Float64(data=value))
+        self.get_logger().info(f'command from Foxglove client {client.id} on {topic}: {value:g}',
+                               throttle_duration_sec=1.0)
 
     def _refuse(self, what: str) -> None:
         """Count a refused client message; warn at most every WARN_PERIOD_S."""

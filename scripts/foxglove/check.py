@@ -47,6 +47,7 @@ ROOT = Path(__file__).resolve().parents[2]
 HERE = Path(__file__).resolve().parent
 TOOLS = ROOT / '.foxglove'
 LAYOUT = ROOT / 'config' / 'foxglove' / 'herald_layout.json'
+LIVE_LAYOUT = ROOT / 'config' / 'foxglove' / 'herald_live_layout.json'
 WIDTH, HEIGHT = 1600, 1000
 NANOSECONDS = 1_000_000_000
 THREE_D = '3D'
@@ -69,6 +70,11 @@ LIVE_LAG_WARNING = ('Message receiveTime very different from player.currentTime;
 MAX_LIVE_LAG_S = 5.0
 LIVE_END_TEXT = {'RosOut!events': 'event: end'}
 """A live view is taken when the Log panel shows the player's end of the run."""
+LIVE_CLICK = ('Publish!midships', 'Midships', 'RosOut!events', 'event: start')
+"""Run 2 is run with the rudder midships: pressing this button, once the run is on, steers
+without changing it."""
+LIVE_COMMAND_TEXT = 'command from Foxglove client'
+"""What the bridge logs (and the Log panel shows) when a client's command reached ROS."""
 MIN_WATER_FRACTION = 0.001
 """The deck water must cover at least 0.1 % of the 3D view when 100 t or more are on deck."""
 
@@ -218,7 +224,7 @@ class Server:
             self.process.wait()
 
 
-def serve_root(directory: Path, layout: Path) -> Path:
+def serve_root(directory: Path, layouts: Dict[str, Path]) -> Path:
     """Assemble the served tree: the page, the app and React, the layout; return it."""
     root = directory / 'www'
     if root.exists():
@@ -231,7 +237,8 @@ def serve_root(directory: Path, layout: Path) -> Path:
     (root / 'app' / 'studio').symlink_to(modules / '@foxglove' / 'studio-base' / 'assets')
     for name in ('index.html', 'entry.js'):
         (root / name).symlink_to(HERE / name)
-    shutil.copy(layout, root / 'layout.json')
+    for kind, layout in layouts.items():
+        shutil.copy(layout, root / f'{kind}_layout.json')
     return root
 
 
@@ -252,13 +259,13 @@ def seek_ns(at: str, bag: BagData) -> int:
 
 
 def drive(url: str, out: Path, name: str, panels: List[str], play_s: Optional[float],
-          timeout_s: float = 90.0, wait_text: Optional[Dict[str, str]] = None
-          ) -> Dict[str, Any]:
+          timeout_s: float = 90.0, wait_text: Optional[Dict[str, str]] = None,
+          click: Optional[Tuple[str, str, str, str]] = None) -> Dict[str, Any]:
     """Open a URL in the app with drive.mjs; return its report (screenshot at out/name.png)."""
     spec = {'url': url, 'screenshot': str(out / f'{name}.png'),
             'report': str(out / f'{name}.drive.json'), 'chromium': chromium(),
             'panels': panels, 'width': WIDTH, 'height': HEIGHT, 'timeout_s': timeout_s,
-            'settle_s': 3.0, 'play_s': play_s, 'wait_text': wait_text}
+            'settle_s': 3.0, 'play_s': play_s, 'wait_text': wait_text, 'click': click}
     spec_file = out / f'{name}.spec.json'
     spec_file.write_text(json.dumps(spec))
     env = {**os.environ, 'HERALD_FOXGLOVE_TOOLS': str(TOOLS)}
@@ -357,6 +364,9 @@ def check_panels(result: Result, report: Dict[str, Any], screenshot: Any,
             result.check(len(entries) > 0, f'{panel_id}: no log entries')
         elif kind == THREE_D:
             view = pixels
+        elif kind == 'Publish':
+            usable = [b for b in box['buttons'] if not b['disabled']]
+            result.check(bool(usable), f'{panel_id}: its button is disabled')
         elif len(box['text'].strip()) == 0:
             result.failures.append(f'{panel_id}: empty')
     return view
@@ -407,8 +417,10 @@ def check_ship(result: Result, view: Any, heel_rad: float, water_kg: float,
 
 
 def check_view(view: View, out: Path, server: Server, bags: Dict[str, BagData],
-               layout: Dict[str, Any], layout_url: str, skip_topics: List[str]) -> Result:
-    """Take and check one view."""
+               layouts: Dict[str, Dict[str, Any]], skip_topics: List[str]) -> Result:
+    """Take and check one view (bags with the replay layout, live with the live one)."""
+    kind = 'live' if view.source == 'live' else 'replay'
+    layout, layout_url = layouts[kind], f'{server.url}{kind}_layout.json'
     result = Result(view.name)
     result.skipped = skipped_panels(layout, skip_topics) if view.source != 'live' else []
     panels = list(layout['configById'])
@@ -460,9 +472,10 @@ def check_live(view: View, out: Path, layout: Dict[str, Any], layout_url: str,
             time.sleep(0.2)
         url = (f'{server_url(layout_url)}index.html?layout={layout_url}'
                f'&ds=foxglove-websocket&ds.url=ws://127.0.0.1:{port}')
-        # Live, there is no playback clock: the run has ended when the log says so.
+        # Live, there is no playback clock: the run has ended when the log says so.  The
+        # rudder button is pressed once the run is on, and its command must reach ROS.
         report = drive(url, out, view.name, list(layout['configById']), play_s=None,
-                       timeout_s=120.0, wait_text=LIVE_END_TEXT)
+                       timeout_s=120.0, wait_text=LIVE_END_TEXT, click=LIVE_CLICK)
     finally:
         os.killpg(live.pid, signal.SIGINT)
         try:
@@ -472,6 +485,12 @@ def check_live(view: View, out: Path, layout: Dict[str, Any], layout_url: str,
             live.wait()
     result.measured['clock'] = report.get('clock')
     result.measured['ready s'] = report.get('ready_s')
+    result.measured['button pressed s'] = report.get('clicked_s')
+    log_text = report.get('panels', {}).get('RosOut!events', {}).get('text', '')
+    button = f'{LIVE_CLICK[0]} {LIVE_CLICK[1]!r}'
+    result.check(report.get('clicked_s') is not None, f'{button}: could not press it')
+    result.check(LIVE_COMMAND_TEXT in log_text,
+                 f'{button}: its command did not reach ROS (no "{LIVE_COMMAND_TEXT}" in the log)')
     check_console(result, report, live=True)
     screenshot = picture.load(str(out / f'{view.name}.png'))
     ship_view = check_panels(result, report, screenshot, layout)
@@ -491,7 +510,9 @@ def main() -> int:
     """Run the check; print a summary; return the exit code."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--out', type=Path, default=ROOT / 'out' / 'foxglove_check')
-    parser.add_argument('--layout', type=Path, default=LAYOUT)
+    parser.add_argument('--layout', type=Path, default=LAYOUT, help='layout of the bags')
+    parser.add_argument('--live-layout', type=Path, default=LIVE_LAYOUT,
+                        help='layout of the live view')
     parser.add_argument('--views', nargs='*', default=[v.name for v in VIEWS],
                         help='views to check (default: all)')
     parser.add_argument('--skip-topic', action='append', default=[], metavar='TOPIC',
@@ -506,10 +527,11 @@ def main() -> int:
     views = [v for v in VIEWS if v.name in args.views]
     out = args.out
     out.mkdir(parents=True, exist_ok=True)
-    layout = json.loads(args.layout.read_text())
+    layouts = {'replay': json.loads(args.layout.read_text()),
+               'live': json.loads(args.live_layout.read_text())}
     started = time.monotonic()
     with tempfile.TemporaryDirectory(prefix='foxglove_check_') as scratch:
-        root = serve_root(Path(scratch), args.layout)
+        root = serve_root(Path(scratch), {'replay': args.layout, 'live': args.live_layout})
         bags = {}
         for name in sorted({v.scenario for v in views}):
             mcap = make_bag(name, Path(scratch) / 'bags')
@@ -517,9 +539,8 @@ def main() -> int:
             bags[name] = BagData(root / 'bags' / mcap.name)
         server = Server(root)
         try:
-            layout_url = f'{server.url}layout.json'
-            results = [check_view(view, out, server, bags, layout, layout_url,
-                                  args.skip_topic) for view in views]
+            results = [check_view(view, out, server, bags, layouts, args.skip_topic)
+                       for view in views]
         finally:
             server.stop()
     summary = {'wall_s': round(time.monotonic() - started, 1),

@@ -7,7 +7,9 @@
 // SPEC: {"url": ..., "screenshot": PATH, "report": PATH, "chromium": PATH,
 //        "panels": [panel ids], "width": W, "height": H, "timeout_s": T, "settle_s": S,
 //        "play_s": null | seconds to watch a live view before the screenshot,
-//        "wait_text": null | {panel id: text}: ready once each panel shows its text}
+//        "wait_text": null | {panel id: text}: ready once each panel shows its text,
+//        "click": null | [panel id, button text, panel id, text]: pressed once enabled and
+//                 the second panel shows the text}
 // A bag is opened at the URL's time= (a seek); the view is ready when every panel of the
 // layout is on the page and the playback clock shows a time that has stopped moving (a
 // live view: once the clock shows a time, then after play_s).
@@ -39,8 +41,11 @@ async function panelsOnPage(page) {
           const c = canvas.getBoundingClientRect();
           return { x: c.x, y: c.y, width: c.width, height: c.height };
         });
+        const buttons = Array.from(element.querySelectorAll('button'))
+          .filter((button) => button.innerText.trim().length > 0)
+          .map((button) => ({ text: button.innerText.trim(), disabled: button.disabled }));
         found[id] = { x: r.x, y: r.y, width: r.width, height: r.height,
-          text: element.innerText, canvases };
+          text: element.innerText, canvases, buttons };
       }
     }
     return found;
@@ -105,12 +110,27 @@ try {
   await page.goto(spec.url, { waitUntil: 'load', timeout: spec.timeout_s * 1000 });
   const deadline = started + spec.timeout_s * 1000;
   let lastClock = null;
+  let clicked = false;
   let steady = 0;
   while (Date.now() < deadline) {
     await sleep(1000);
     const panels = await panelsOnPage(page);
     const clock = await clockText(page);
     const allThere = spec.panels.every((id) => id in panels);
+    if (allThere && spec.click && !clicked) {
+      // Press a button of a panel as a person would: once it is enabled and another
+      // panel shows a text (the run is on).
+      const [id, text, afterId, afterText] = spec.click;
+      const button = panels[id].buttons.find((b) => b.text === text);
+      if (button && !button.disabled && panels[afterId].text.includes(afterText)) {
+        const handle = await page.evaluateHandle(([panelId, label]) => Array.from(
+          document.querySelector(`[data-testid="panel-mouseenter-container ${panelId}"]`)
+            .querySelectorAll('button')).find((b) => b.innerText.trim() === label), [id, text]);
+        await handle.asElement().click();
+        clicked = true;
+        report.clicked_s = elapsed();
+      }
+    }
     if (spec.wait_text) {
       // A live view has no playback clock: wait until the panels show the given texts.
       const shown = Object.entries(spec.wait_text).every(
