@@ -3,7 +3,7 @@
 import math
 
 from herald_sim.ros import frames
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 import numpy as np
 import pytest
@@ -129,6 +129,7 @@ def test_functions_take_arrays() -> None:
     assert heading == pytest.approx(psi)
 
 
+@settings(deadline=None)  # the first call may be slow on a busy machine (numpy warm-up)
 @given(angles, headings, st.floats(-0.2, 0.2))
 def test_footprint_split_composes_to_the_orientation(phi: float, psi: float,
                                                      pitch: float) -> None:

@@ -29,6 +29,7 @@ EXPECTED_TYPES = {
     '/imu': 'sensor_msgs/msg/Imu', '/status': 'diagnostic_msgs/msg/DiagnosticArray',
     '/scenario/events': 'std_msgs/msg/String', '/analysis': 'std_msgs/msg/Float64MultiArray',
     '/markers': 'visualization_msgs/msg/MarkerArray', '/tf': 'tf2_msgs/msg/TFMessage',
+    '/markers/scene': 'visualization_msgs/msg/MarkerArray',
     **{f'/{topic}': 'std_msgs/msg/Float64' for topic in FLOAT_TOPICS}}
 SERIES_FIELDS = ('time_s', 'heel_rad', 'yaw_rate_rad_s', 'u_m_s', 'v_m_s', 'heading_rad',
                  'water_kg', 'north_m', 'east_m', 'roll_water_n_m', 'roll_turning_n_m',

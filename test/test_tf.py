@@ -4,7 +4,7 @@ import math
 
 from herald_sim.bags.tf import tf_from_odometry, TYPESTORE
 from herald_sim.ros import frames
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 import numpy as np
 import pytest
@@ -45,6 +45,7 @@ def as_quaternion(rotation) -> frames.Quaternion:
     return frames.Quaternion(rotation.x, rotation.y, rotation.z, rotation.w)
 
 
+@settings(deadline=None)  # rosbags' first (de)serialisation may be slow on a busy machine
 @given(st.floats(-1.4, 1.4), st.floats(-7.0, 7.0), st.floats(-5e3, 5e3),
        st.floats(-5e3, 5e3))
 def test_the_two_transforms_compose_to_the_odometry_pose(phi, psi, east, north):

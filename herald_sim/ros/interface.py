@@ -59,8 +59,10 @@ class QosProfile:
 STREAM_QOS = QosProfile(depth=1000, transient_local=True)
 """The simulator's topics: reliable; the last 1000 messages stay available to late
 subscribers that ask for them (transient local)."""
-SCENE_QOS = QosProfile(depth=1, transient_local=True)
-"""markers/scene: latched, a late subscriber gets the ship at once."""
+SCENE_QOS = QosProfile(depth=STREAM_QOS.depth if STREAM_QOS.transient_local else 1,
+                       transient_local=True)
+"""markers/scene: latched, a late subscriber gets the ship at once (the last scene, or as
+much history as the streams keep when they keep it for late subscribers)."""
 COMMAND_QOS = QosProfile(depth=10)
 EVENTS_QOS = QosProfile(depth=100, transient_local=True)
 STATUS_SUBSCRIPTION_QOS = QosProfile(depth=100)
