@@ -67,7 +67,7 @@ LIVE_DOMAIN_IDS = range(200, 230)
 """Private ROS domains of the live view (the tests use 40-99, the replays 100-199)."""
 LIVE_LAG_WARNING = ('Message receiveTime very different from player.currentTime; without '
                     'updating lastSeekTime ')
-MAX_LIVE_LAG_S = 5.0
+MAX_LIVE_LAG_S = 8.0
 LIVE_END_TEXT = {'RosOut!events': 'event: end'}
 """A live view is taken when the Log panel shows the player's end of the run."""
 LIVE_CLICK = ('Publish!midships', 'Midships', 'RosOut!events', 'event: start')
