@@ -265,6 +265,11 @@ def _checked_scenario(scenario: Scenario, origin: Origin) -> Scenario:
             path = origin.blame(('timeline', i, 'time_s'), ('t_end_s',))
             raise origin.error(path, f'entry {i} at {command.time_s:g} s is after the end '
                                      f't_end_s = {end:g} s')
+    try:
+        scenario.origin_ns
+    except ValueError:
+        raise origin.error(('time_origin',), f'{excerpt(scenario.time_origin)} is not a '
+                                             'calendar date and time') from None
     return replace(scenario, timeline=tuple(sorted(scenario.timeline, key=lambda c: c.time_s)))
 
 
@@ -297,6 +302,9 @@ def _model_data(model_file: Optional[Union[str, Path]]) -> ModelConfig:
     source = excerpt_path(model_file)
     data = parse_yaml(read_text(model_file), source)
     origin = Origin(source, data)
+    if not isinstance(data, dict) or not data:  # an empty file is a mistake, not the defaults
+        raise origin.error((), 'expected a mapping with the sections ship, hull, rudder, '
+                               f'options; got {kind_of(data)}')
     config = build(ModelConfig, data, origin)
     checked_model(config, origin)
     return config
