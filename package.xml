@@ -34,6 +34,9 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
+  <!-- foxglove_bridge and herald-sim live with its foxglove option need the official Foxglove
+       SDK, PyPI foxglove-sdk==0.30.3 (requirements.txt): ros/rosdistro has no rosdep key for
+       it (rosdep/python.yaml, August 2026), so it is declared here and installed by pip. -->
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>

@@ -29,6 +29,8 @@ import yaml
 
 SCENARIO = str(Path(__file__).resolve().parent / 'data' / 'gates.yaml')
 WATER_DENSITY_KG_M3 = 1025.0
+DECK_PLANE = (0.0, 0.0, 5.7 + 1.11 - 9.73)
+"""A point of G deck in base_link: d + freeboard - KG (the deck water's open floor)."""
 ORIGIN = ['time_origin="1987-03-06T18:24:00Z"']
 ORIGIN_NS = 542053440 * 10**9
 """The accident's clock (GMT), independently: (6209 + 64) days and 18 h 24 min after 1970."""
@@ -101,7 +103,8 @@ def test_offline_bag_has_the_live_topics_types_and_counts(decoded):
         {t: kind for t, (kind, _) in offline.items() if t != ROSOUT}
     assert {t: len(msgs) for t, msgs in comparable(live).items()} == \
         {t: len(msgs) for t, msgs in comparable(offline).items()}
-    assert {'/tf', '/markers', '/analysis', '/odom', '/scenario/events'} <= set(live)
+    assert {'/tf', '/markers', '/markers/scene', '/analysis', '/odom',
+            '/scenario/events'} <= set(live)
     assert len(live['/scenario/events'][1]) == 6  # start, three entries, capsize, end
     assert set(by_node(live[STATUS][1])) == {'/sim_node', '/scenario_player'}
 
@@ -188,15 +191,18 @@ def test_every_message_decodes_with_rosbags_and_mcap_ros2(bags, decoded):
 
 
 def test_transforms_and_marker_poses_have_unit_quaternions(decoded):
-    """Every /tf rotation and marker orientation is a unit quaternion; tf follows odom."""
+    """Every /tf rotation and marker orientation is a unit quaternion; /tf follows odom."""
     live, _ = decoded
     for (_, tf), (_, odom) in zip(live['/tf'][1], live['/odom'][1]):
-        transform = tf.transforms[0]
-        q = transform.transform.rotation
-        assert math.isclose(q.x ** 2 + q.y ** 2 + q.z ** 2 + q.w ** 2, 1.0, abs_tol=1e-12)
-        assert (transform.header.frame_id, transform.child_frame_id) == ('odom', 'base_link')
-        assert transform.header.stamp == odom.header.stamp
-        assert transform.transform.translation.x == odom.pose.pose.position.x
+        footprint, link = tf.transforms
+        assert (footprint.header.frame_id, footprint.child_frame_id) == \
+            ('odom', 'base_footprint')
+        assert (link.header.frame_id, link.child_frame_id) == ('base_footprint', 'base_link')
+        for transform in (footprint, link):
+            q = transform.transform.rotation
+            assert math.isclose(q.x ** 2 + q.y ** 2 + q.z ** 2 + q.w ** 2, 1.0, abs_tol=1e-12)
+            assert transform.header.stamp == odom.header.stamp
+        assert footprint.transform.translation.x == odom.pose.pose.position.x
     for _, array in live['/markers'][1]:
         for marker in array.markers:
             q = marker.pose.orientation
@@ -216,17 +222,34 @@ def test_water_marker_holds_the_water_on_deck(decoded):
             assert volume == 0.0
             continue
         points = np.array([[p.x, p.y, p.z] for p in water.points]).reshape(-1, 3, 3)
-        assert mesh_volume_m3(points) == pytest.approx(volume, rel=0.01)
+        assert mesh_volume_m3(points, DECK_PLANE) == pytest.approx(volume, rel=0.01)
         checked += 1
     assert checked > 100
 
 
-def test_layout_names_only_topics_the_bags_contain(decoded):
-    """The shipped Foxglove layout parses and plots only topics and fields that exist."""
-    layout = json.loads((config_dir() / 'foxglove' / 'herald_layout.json').read_text())
-    live, _ = decoded
+def test_markers_are_at_most_a_tenth_of_the_bag(bags):
+    """The markers (every tick's water and text, the scene every 10 s) <= 10 % of the bytes."""
+    for bag in bags:
+        sizes = {}
+        (mcap_file,) = bag.glob('*.mcap')
+        with open(mcap_file, 'rb') as stream:
+            for _, channel, message in make_reader(stream).iter_messages():
+                sizes[channel.topic] = sizes.get(channel.topic, 0) + len(message.data)
+        markers = sizes['/markers'] + sizes['/markers/scene']
+        assert markers <= 0.10 * mcap_file.stat().st_size
+        assert sizes['/markers/scene'] < 0.25 * markers
+
+
+@pytest.mark.parametrize('name', ['herald_layout.json', 'herald_live_layout.json'])
+def test_layout_names_only_topics_the_bags_contain(decoded, name):
+    """The shipped Foxglove layouts parse and plot only topics and fields that exist."""
+    layout = json.loads((config_dir() / 'foxglove' / name).read_text())
+    live, offline = decoded
     named = set()
     for panel_id, config in layout['configById'].items():
+        if panel_id.startswith('Publish!'):
+            assert config['topicName'].lstrip('/') in ('rudder_cmd', 'throttle_cmd')
+            continue
         for path in config.get('paths', []):
             topic, _, field = path['value'].partition('.')
             named.add(topic)
@@ -234,9 +257,13 @@ def test_layout_names_only_topics_the_bags_contain(decoded):
                 index = int(field[len('data['):-1])
                 assert index < len(FIELDS), panel_id
         named.update(config.get('topics', {}))
-        if 'topicPath' in config:
-            named.add(config['topicPath'])
-    assert named and named <= set(live)
+        for key in ('topicPath', 'topicToRender'):
+            if key in config:
+                named.add(config[key])
+    # The Log panel's /rosout: the offline bag holds the player's events there, a live
+    # bag does once its recorder records /rosout (test_the_player_events_are_on_rosout).
+    assert ROSOUT in named and ROSOUT in offline
+    assert named and named - {ROSOUT} <= set(live)
     analysis = live['/analysis'][1][0][1]
     assert analysis.layout.dim[0].label.split(',') == list(FIELDS)
 

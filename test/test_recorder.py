@@ -3,9 +3,7 @@ The recorder node against a stand-in simulator (this process) and against sim_no
 
 The stand-in publishes /clock and diagnostics exactly as a test needs (repeats, a
 reset, a second publisher, silence); the recorder runs as a real process; its bags
-are read with rosbags and its exit codes are the documented ones.  Tests needing
-H-NODES' sim_node (diagnostics on /diagnostics, repeated while paused, the run
-counter) are skipped while STATUS_TOPIC is still the old ``status``.
+are read with rosbags and its exit codes are the documented ones.
 """
 
 import os
@@ -19,7 +17,8 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from herald_sim.bags.replay import NodeProcesses
 from herald_sim.ros.interface import (
-    CLOCK_TOPIC, PROGRESS_TOPIC, QosProfile, SIM_TOPICS, STATUS_TOPIC, StatusKey, STREAM_QOS)
+    CLOCK_TOPIC, DIAGNOSTICS_QOS, PROGRESS_TOPIC, QosProfile, SIM_TOPICS, STATUS_TOPIC,
+    StatusKey, STREAM_QOS)
 from herald_sim.ros.qos import rclpy_qos
 import pytest
 import rclpy
@@ -36,14 +35,9 @@ EXIT_OK, EXIT_FAILURE, EXIT_BAD_PARAMETERS, EXIT_NEW_RUN = 0, 1, 2, 3
 TICK_NS = 20_000_000
 NS = 10**9
 DIAGNOSTICS = '/' + STATUS_TOPIC.lstrip('/')
-LATCHED = QosProfile(depth=1, transient_local=True)
-"""The diagnostics' QoS of the contract: reliable, transient local, depth 1."""
 EXIT_TIMEOUT_S = 20.0
 ORIGIN_1987_NS = 542_053_440 * NS
 """1987-03-06T18:24:00Z, accident1987's sim-time origin."""
-needs_nodes_branch = pytest.mark.skipif(
-    STATUS_TOPIC != '/diagnostics',
-    reason="needs H-NODES' sim_node: diagnostics on /diagnostics, repeated while paused")
 
 
 def read_bag(bag: Path) -> dict:
@@ -69,7 +63,7 @@ class StandIn:
         self.node = rclpy.create_node(name, context=probe.context)
         self.clock = self.node.create_publisher(Clock, CLOCK_TOPIC, rclpy_qos(STREAM_QOS))
         self.diagnostics = self.node.create_publisher(DiagnosticArray, STATUS_TOPIC,
-                                                      rclpy_qos(LATCHED))
+                                                      rclpy_qos(DIAGNOSTICS_QOS))
         self.clocks_published = 0
         self.statuses_published = 0
         self._last_status = DiagnosticArray()
@@ -353,7 +347,6 @@ def test_a_killed_sim_node_ends_the_recording_with_exit_1(nodes, probe, tmp_path
     assert_whole_ticks(read_bag(bag))
 
 
-@needs_nodes_branch
 def test_sim_node_paused_is_alive_and_its_repeats_are_written_once(nodes, probe, tmp_path):
     """Paused, sim_node repeats its diagnostics: the recorder goes on and writes each once."""
     recorder, bag, _ = start_sim_and_recorder(nodes, tmp_path, probe, dead_timeout_s=1.5)

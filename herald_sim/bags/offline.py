@@ -21,8 +21,8 @@ from herald_sim.config import scenario_setup
 from herald_sim.model.simulation import Sample, Scenario
 from herald_sim.ros.interface import (
     CLOCK_TOPIC, DIAGNOSTICS_QOS, EVENTS_QOS, EVENTS_TOPIC, EVENTS_TYPE, MARKERS_TOPIC,
-    PLAYER_NODE_NAME, ROSOUT_QOS, ROSOUT_TOPIC, ROSOUT_TYPE, SIM_NODE_NAME, SIM_TOPICS,
-    STATUS_TOPIC, STREAM_QOS)
+    PLAYER_NODE_NAME, ROSOUT_QOS, ROSOUT_TOPIC, ROSOUT_TYPE, SCENE_QOS, SCENE_TOPIC,
+    SIM_NODE_NAME, SIM_TOPICS, STATUS_TOPIC, STREAM_QOS)
 from herald_sim.ros.messages import event_log, player_status_message, SimMessages
 from herald_sim.runtime.loop import Sink
 from herald_sim.runtime.offline import run, Trajectory
@@ -43,8 +43,8 @@ class BagSink(Sink):
         self.messages = SimMessages(scenario)
         for topic, msgtype in SIM_TOPICS.items():
             offered = ([rosbags_qos(DIAGNOSTICS_QOS)] * 2 if topic == STATUS_TOPIC
-                       else [rosbags_qos(STREAM_QOS)])  # /diagnostics: node and player
-            bag.add_topic(_absolute(topic), msgtype, offered)
+                       else [rosbags_qos(SCENE_QOS if topic == SCENE_TOPIC else STREAM_QOS)])
+            bag.add_topic(_absolute(topic), msgtype, offered)  # /diagnostics: node, player
         bag.add_topic(_absolute(EVENTS_TOPIC), EVENTS_TYPE, [rosbags_qos(EVENTS_QOS)])
         bag.add_topic(ROSOUT_TOPIC, ROSOUT_TYPE, [rosbags_qos(ROSOUT_QOS)])
         self.published: Dict[str, int] = {_absolute(topic): 0 for topic in SIM_TOPICS}
@@ -66,9 +66,12 @@ class BagSink(Sink):
             self._write(_absolute(topic), stamp_ns, msg, self.published)
 
     def markers(self, stamp_ns: int, sample: Sample) -> None:
-        """Write the markers."""
+        """Write the markers, and the scene when it is due."""
         self._write(_absolute(MARKERS_TOPIC), stamp_ns,
                     self.messages.fill_markers(stamp_ns, sample), self.published)
+        scene = self.messages.fill_scene(stamp_ns, sample)
+        if scene is not None:
+            self._write(_absolute(SCENE_TOPIC), stamp_ns, scene, self.published)
 
     def status(self, stamp_ns: int, sample: Sample, paused: bool, error: str) -> None:
         """Write a status with the counts a live simulator would report (itself included)."""

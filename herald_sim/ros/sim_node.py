@@ -49,8 +49,8 @@ from herald_sim.model.simulation import Sample, Simulator
 from herald_sim.ros.frames import model_rudder_from_ros
 from herald_sim.ros.interface import (
     CLOCK_TOPIC, COMMAND_QOS, DIAGNOSTICS_QOS, LIVE_TF, MARKERS_TOPIC, PACING_WINDOW_TICKS,
-    PROGRESS_TOPIC, RUDDER_CMD_TOPIC, STATE_TOPICS, STATUS_TOPIC, STREAM_QOS, TF_QOS,
-    TF_TOPIC, THROTTLE_CMD_TOPIC)
+    PROGRESS_TOPIC, RUDDER_CMD_TOPIC, SCENE_QOS, SCENE_TOPIC, STATE_TOPICS, STATUS_TOPIC,
+    STREAM_QOS, TF_QOS, TF_TOPIC, THROTTLE_CMD_TOPIC)
 from herald_sim.ros.messages import RunCounters, SimMessages
 from herald_sim.ros.node_main import (
     declare_parameters, NodeHelp, parameter_error, rejected, run_node, StopRequest)
@@ -253,6 +253,7 @@ class SimNode(Node, Sink):
         self._tf_publisher = publisher(_tf_message_type(), TF_TOPIC, rclpy_qos(TF_QOS)) \
             if LIVE_TF else None
         self._markers_publisher = publisher(MarkerArray, MARKERS_TOPIC)
+        self._scene_publisher = publisher(MarkerArray, SCENE_TOPIC, rclpy_qos(SCENE_QOS))
         self._status_publisher = publisher(DiagnosticArray, STATUS_TOPIC,
                                            rclpy_qos(DIAGNOSTICS_QOS))
         command_qos = rclpy_qos(COMMAND_QOS)
@@ -435,7 +436,7 @@ class SimNode(Node, Sink):
     def _own_publishers(self) -> list:
         return [self._clock_publisher, *self._state_publishers.values(),
                 *([self._tf_publisher] if self._tf_publisher else []),
-                self._markers_publisher, self._status_publisher]
+                self._markers_publisher, self._scene_publisher, self._status_publisher]
 
     def _topic_names(self):
         return [publisher.topic_name for publisher in self._own_publishers()]
@@ -482,6 +483,10 @@ class SimNode(Node, Sink):
         """Publish the markers."""
         self._markers_publisher.publish(self.messages.fill_markers(stamp_ns, sample))
         self.published[self._markers_publisher.topic_name] += 1
+        scene = self.messages.fill_scene(stamp_ns, sample)
+        if scene is not None:
+            self._scene_publisher.publish(scene)
+            self.published[self._scene_publisher.topic_name] += 1
 
     def status(self, stamp_ns: int, sample: Sample, paused: bool, error: str) -> None:
         """Publish the status, with the counts and the wall-clock real-time factor."""
