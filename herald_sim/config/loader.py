@@ -27,7 +27,7 @@ from herald_sim.config.yaml_safe import excerpt_path, parse_yaml, read_text
 from herald_sim.model.fields import (
     CHOICE, ENTRIES, FLAG, NUMBER, SECTION, TEXT, TEXTS)
 from herald_sim.model.particulars import ModelConfig, resolve_derived
-from herald_sim.model.simulation import Scenario
+from herald_sim.model.scenario import Scenario
 
 T = TypeVar('T')
 

@@ -22,7 +22,7 @@ from typing import List, Optional, Tuple
 
 from herald_sim.config.errors import excerpt
 from herald_sim.config.yaml_safe import path_problem
-from herald_sim.model.simulation import SCENARIO_NAME_PATTERN
+from herald_sim.model.scenario import SCENARIO_NAME_PATTERN
 
 PACKAGE_NAME = 'herald_sim'
 ENV_VAR = 'HERALD_SIM_CONFIG_DIR'

@@ -13,7 +13,7 @@ from typing import Any, Dict, List, NamedTuple, Optional, Tuple, Type
 
 from herald_sim.model.fields import CHOICE, ENTRIES, FieldSpec, NUMBER, SECTION, spec_of
 from herald_sim.model.particulars import ModelConfig, ModelOptions
-from herald_sim.model.simulation import Scenario
+from herald_sim.model.scenario import Scenario
 from herald_sim.model.units import DEGREE_RAD, KNOT_M_S, TONNE_KG
 
 UNIT_RULES = (

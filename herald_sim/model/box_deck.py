@@ -58,7 +58,8 @@ Newton's method, which converges monotonically here (the function is convex with
 [-1, -1/2]). The first moments come from the same closed-form pieces. The formulas never
 divide by a vanishing drop, so heel exactly 0 and/or trim exactly 0 are handled exactly and
 continuously (s = 0 just removes regimes 1 and 3). The free-surface area is dV/dh, which
-is the wetted deck area divided by n_3.
+is the wetted deck area divided by n_3. The solver is compiled (``kernel.box_body``, with
+the lever in ``kernel.box_lever``), so that the equations of motion use this very code.
 
 Lever
 -----
@@ -76,6 +77,8 @@ cos(phi) [B/2 - (a/4)(1 - tan^2 phi) - G_g tan phi].
 from dataclasses import dataclass
 import math
 from typing import Tuple
+
+from herald_sim.model import kernel
 
 
 __all__ = [
@@ -99,7 +102,6 @@ WALLS: Tuple[str, str, str, str] = ('fwd', 'aft', 'stbd', 'port')
 """Names of the deck walls, in the order in which :attr:`WaterBody.touches` lists them."""
 
 _HALF_PI = 0.5 * math.pi
-_NEWTON_MAX_ITER = 50
 
 
 @dataclass(frozen=True)
@@ -183,100 +185,6 @@ def _check_inputs(volume_m3: float, heel_rad: float, tan_trim: float) -> None:
         raise ValueError(f'tan_trim must be finite and >= 0 (trim by the head), got {tan_trim!r}')
 
 
-def _solve(
-    volume_m3: float, heel_rad: float, tan_trim: float, length: float, breadth: float
-) -> Tuple[float, float, float, float, float, float, float, float, float]:
-    """
-    Solve the water body for validated inputs.
-
-    Return (D, H, xi_c, eta_c, zeta_c, wet_fraction, n3, drop_long, drop_tran). Here D
-    is the depth in the low forward corner, H = h / n3 is the depth the free surface would
-    have over the deck centre (negative if the centre is dry) and wet_fraction is the
-    wetted fraction of the deck area.
-    """
-    sec_alpha = math.sqrt(1.0 + tan_trim * tan_trim)
-    q = math.tan(heel_rad) * sec_alpha  # d(depth)/d(eta)
-    n3 = math.cos(heel_rad) / sec_alpha
-    drop_long = tan_trim * length
-    drop_tran = abs(q) * breadth
-    if drop_long <= drop_tran:
-        s, t, u_is_long = drop_long, drop_tran, True
-    else:
-        s, t, u_is_long = drop_tran, drop_long, False
-    g = volume_m3 / (length * breadth)  # mean depth over the deck
-
-    if g <= 0.0:
-        # Empty: the centroid is the lowest deck point (limit of V -> 0).
-        xi_c = 0.5 * length if drop_long > 0.0 else 0.0
-        eta_c = math.copysign(0.5 * breadth, q) if q != 0.0 else 0.0
-        return (0.0, -0.5 * (s + t), xi_c, eta_c, 0.0, 0.0, n3, drop_long, drop_tran)
-
-    # m0 = g; mu, mv: first moments of the depth in u and v; mz: integral of depth^2 / 2.
-    if t <= 0.0:
-        depth = g
-        m0 = g
-        mu = mv = 0.5 * g
-        mz = 0.5 * g * g
-        wet = 1.0
-    elif g <= s * s / (6.0 * t):
-        # Regime 1: tetrahedron in the low corner (only possible for s > 0).
-        depth = (6.0 * s * t * g) ** (1.0 / 3.0)
-        m0 = depth * depth * depth / (6.0 * s * t)
-        mu = m0 * depth / (4.0 * s)
-        mv = m0 * depth / (4.0 * t)
-        mz = m0 * depth * 0.25
-        wet = depth * depth / (2.0 * s * t)
-    elif g <= (t * t - t * s + s * s / 3.0) / (2.0 * t):
-        # Regime 2: spans the gentle (u) direction, against the steep (v = 0) wall only.
-        depth = 0.5 * s + math.sqrt(max(2.0 * t * g - s * s / 12.0, 0.0))
-        depth = min(max(depth, s), t)
-        d2 = depth * depth
-        m0 = (d2 - depth * s + s * s / 3.0) / (2.0 * t)
-        mu = (0.5 * d2 - 2.0 * depth * s / 3.0 + 0.25 * s * s) / (2.0 * t)
-        cube = d2 * depth - 1.5 * d2 * s + depth * s * s - 0.25 * s * s * s
-        mv = cube / (6.0 * t * t)
-        mz = cube / (6.0 * t)
-        wet = (depth - 0.5 * s) / t
-    elif s > 0.0 and g < 0.5 * (s + t):
-        # Regime 3: all wet except a tetrahedron of depth deficit e in the high corner.
-        # Solve e^3 / (6 s t) - e + k = 0 on [0, s]; convex, slope in [-1, -1/2].
-        k = 0.5 * (s + t) - g
-        st6 = 6.0 * s * t
-        e = k
-        for _ in range(_NEWTON_MAX_ITER):
-            f = e * e * e / st6 - e + k
-            step = f / (1.0 - 3.0 * e * e / st6)
-            e += step
-            if step <= 1e-15 * s:
-                break
-        e = min(max(e, 0.0), s)
-        depth = s + t - e
-        dry = e * e * e / st6
-        mean = depth - 0.5 * (s + t)
-        m0 = mean + dry
-        mu = 0.5 * depth - s / 3.0 - 0.25 * t + dry * (1.0 - e / (4.0 * s))
-        mv = 0.5 * depth - 0.25 * s - t / 3.0 + dry * (1.0 - e / (4.0 * t))
-        mz = 0.5 * (mean * mean + (s * s + t * t) / 12.0) - dry * e * 0.25
-        wet = 1.0 - e * e / (2.0 * s * t)
-    else:
-        # Regime 4: the whole deck is wet.
-        depth = g + 0.5 * (s + t)
-        m0 = g
-        mu = 0.5 * depth - s / 3.0 - 0.25 * t
-        mv = 0.5 * depth - 0.25 * s - t / 3.0
-        mz = 0.5 * (g * g + (s * s + t * t) / 12.0)
-        wet = 1.0
-
-    if u_is_long:
-        frac_aft, frac_side = mu / m0, mv / m0
-    else:
-        frac_aft, frac_side = mv / m0, mu / m0
-    xi_c = length * (0.5 - frac_aft) if drop_long > 0.0 else 0.0
-    eta_c = math.copysign(breadth * (0.5 - frac_side), q) if q != 0.0 else 0.0
-    zeta_c = mz / m0
-    return (depth, depth - 0.5 * (s + t), xi_c, eta_c, zeta_c, wet, n3, drop_long, drop_tran)
-
-
 def _touches(depth: float, drop_long: float, drop_tran: float, heel_rad: float) -> Tuple[str, ...]:
     """Return the walls wetted over a finite area, in the order of WALLS."""
     if depth <= 0.0:
@@ -310,7 +218,7 @@ def water_body(
     volume_m3, heel_rad, tan_trim = float(volume_m3), float(heel_rad), float(tan_trim)
     _check_inputs(volume_m3, heel_rad, tan_trim)
     length, breadth = deck.length_m, deck.breadth_m
-    depth, mid, xi_c, eta_c, zeta_c, wet, n3, drop_long, drop_tran = _solve(
+    depth, mid, xi_c, eta_c, zeta_c, wet, n3, drop_long, drop_tran = kernel.box_body(
         volume_m3, heel_rad, tan_trim, length, breadth)
     wetted_area = wet * length * breadth
     return WaterBody(
@@ -357,11 +265,5 @@ def heeling_lever_m(
     _check_inputs(volume_m3, heel_rad, tan_trim)
     if not math.isfinite(g_g_m):
         raise ValueError(f'g_g_m must be finite, got {g_g_m!r}')
-    if volume_m3 == 0.0 or heel_rad == 0.0:
-        return 0.0
-    _, _, xi_c, eta_c, zeta_c, _, _, _, _ = _solve(
-        volume_m3, heel_rad, tan_trim, deck.length_m, deck.breadth_m)
-    if include_trim_in_rotation:
-        sec_alpha = math.sqrt(1.0 + tan_trim * tan_trim)
-        zeta_c = (zeta_c - xi_c * tan_trim) / sec_alpha
-    return eta_c * math.cos(heel_rad) + (zeta_c - g_g_m) * math.sin(heel_rad)
+    return float(kernel.box_lever(volume_m3, heel_rad, tan_trim, deck.length_m,
+                                  deck.breadth_m, float(g_g_m), include_trim_in_rotation))

@@ -5,23 +5,21 @@ K_w = rho g V_w * lever(V_w, phi); lever > 0 heels to starboard.  The wedge form
 are written for phi > 0 and applied as sign(phi) * lever(|phi|): the water runs to
 the low side.  Below the heel phi_t at which the wedge spans the breadth,
 tan(phi_t) = sqrt(n V tan(alpha) / B^3), the water is a full-breadth layer whose
-moment is the free-surface moment, linear in tan(phi) (MODEL.md §3.6 [C]).
+moment is the free-surface moment, linear in tan(phi) (MODEL.md §3.6 [C]).  The
+formulas are compiled in ``kernel`` (``wedge_lever``, ``box_lever``, ``water_moment``);
+these are their Python entry points.
 """
 
 from dataclasses import dataclass
-import math
+from functools import cached_property
+from typing import Tuple
 
-from herald_sim.model import box_deck
+from herald_sim.model import box_deck, kernel
+from herald_sim.model.kernel import MAX_WATER_HEEL_RAD, WEDGE_SHAPES
 from herald_sim.model.particulars import known, ModelConfig, resolve_derived
+import numpy as np
 
-MAX_WATER_HEEL_RAD = math.radians(85.0)
-"""The wedge formulas are valid for 0 < |phi| < 90 deg; beyond 85 deg they are held."""
-
-WEDGE_SHAPES = {
-    # formula: (centroid coefficient k, volume factor n); a = (n V tan(a)/tan^2 phi)^(1/3)
-    'eq16': (4.0 ** (1.0 / 3.0) / 3.0, 4.0),   # printed 0.529: V = abc/4, centroid a/3
-    'eq15': (6.0 ** (1.0 / 3.0) / 4.0, 6.0),   # printed 0.454: tetrahedron, centroid a/4
-}
+__all__ = ['DeckWater', 'MAX_WATER_HEEL_RAD', 'WEDGE_SHAPES', 'wedge_lever_m']
 
 
 def wedge_lever_m(volume_m3: float, heel_rad: float, breadth_m: float, tan_trim: float,
@@ -30,22 +28,15 @@ def wedge_lever_m(volume_m3: float, heel_rad: float, breadth_m: float, tan_trim:
     Return the heeling lever (m) of eq. (16) or (15) with the small-heel regime.
 
     lever = cos(phi) [B/2 - k (V tan(alpha)/tan^2 phi)^(1/3) (1 - tan^2 phi) - G_g tan phi]
-    for |phi| >= phi_t, and lever(phi_t) tan|phi| / tan(phi_t) below it.
+    for |phi| >= phi_t, and lever(phi_t) tan|phi| / tan(phi_t) below it
+    (``kernel.wedge_lever``).
     """
-    if volume_m3 <= 0.0 or heel_rad == 0.0:
-        return 0.0
-    k, n = WEDGE_SHAPES[formula]
-    spread = volume_m3 * tan_trim
-    tan_t = math.sqrt(n * spread / breadth_m ** 3)
-    tan_heel = math.tan(min(abs(heel_rad), MAX_WATER_HEEL_RAD))
-    tan_eval = max(tan_heel, tan_t)
-    lever = 0.5 * breadth_m - k * (spread / tan_eval ** 2) ** (1.0 / 3.0) * (1.0 - tan_eval ** 2)
-    lever -= g_g_m * tan_eval
-    if cosphi:
-        lever /= math.sqrt(1.0 + tan_eval ** 2)
-    if tan_heel < tan_t:
-        lever *= tan_heel / tan_t
-    return math.copysign(lever, heel_rad)
+    code = kernel.CHOICE_CODES['water_formula'][formula]
+    if code == kernel.WATER_BOX:
+        raise ValueError("wedge_lever_m: formula 'box' is not a wedge; use DeckWater")
+    return float(kernel.wedge_lever(float(volume_m3), float(heel_rad), float(breadth_m),
+                                    float(breadth_m) ** 3, float(tan_trim), float(g_g_m),
+                                    code, int(cosphi)))
 
 
 @dataclass(frozen=True)
@@ -70,17 +61,28 @@ class DeckWater:
                    options.cosphi_in_kw, ship.water_density_kg_m3, ship.gravity_m_s2,
                    box_deck.BoxDeck(ship.deck_length_m, ship.breadth_m))
 
+    @cached_property
+    def _kernel_arrays(self) -> Tuple[np.ndarray, np.ndarray]:
+        """Return the kernel's parameters and option codes for the water alone (the rest 0)."""
+        params = np.zeros(kernel.N_PARAMETERS)
+        params[kernel.P_BREADTH] = self.breadth_m
+        params[kernel.P_BREADTH_CUBED] = self.breadth_m ** 3
+        params[kernel.P_TAN_TRIM] = self.tan_trim
+        params[kernel.P_G_G] = self.g_g_m
+        params[kernel.P_WATER_DENSITY] = self.density_kg_m3
+        params[kernel.P_GRAVITY] = self.gravity_m_s2
+        params[kernel.P_DECK_LENGTH] = self.deck.length_m
+        codes = np.zeros(kernel.N_CODES, dtype=np.int64)
+        codes[kernel.C_WATER] = kernel.CHOICE_CODES['water_formula'][self.formula]
+        codes[kernel.C_COSPHI] = int(self.cosphi)
+        return params, codes
+
     def lever_m(self, water_kg: float, heel_rad: float) -> float:
         """Return the heeling lever (m) of the water for a mass and heel."""
-        volume = water_kg / self.density_kg_m3
-        if self.formula == 'box':
-            if volume <= 0.0:
-                return 0.0
-            heel = max(-MAX_WATER_HEEL_RAD, min(MAX_WATER_HEEL_RAD, heel_rad))
-            return box_deck.heeling_lever_m(volume, heel, self.tan_trim, self.deck, self.g_g_m)
-        return wedge_lever_m(volume, heel_rad, self.breadth_m, self.tan_trim, self.g_g_m,
-                             self.formula, self.cosphi)
+        params, codes = self._kernel_arrays
+        return float(kernel.water_lever(float(water_kg), float(heel_rad), params, codes))
 
     def moment_n_m(self, water_kg: float, heel_rad: float) -> float:
         """Return K_w (N m, positive heels to starboard), eq. (16)/(15)/box."""
-        return water_kg * self.gravity_m_s2 * self.lever_m(water_kg, heel_rad)
+        params, codes = self._kernel_arrays
+        return float(kernel.water_moment(float(water_kg), float(heel_rad), params, codes))

@@ -25,24 +25,33 @@ accelerations; the system stays block-triangular, so the 2x2 sway-yaw solve is
 followed by the roll row (the 4x4 solve written out).  Option 'steady' uses the
 force of Hirano's steady-turn identification of Z_h, Y_h0 - m_x u r (eq. 7 without
 the acceleration terms).
+
+The equations themselves are compiled, in ``kernel.rhs``; here a configuration is
+packed into the kernel's parameters once (``model_parameters``), and ``ShipDynamics``
+evaluates the right-hand side at a state for callers in Python.
 """
 
-from dataclasses import dataclass
+from functools import lru_cache
 import math
 from typing import List, NamedTuple, Sequence, Tuple
 
+from herald_sim.model import kernel
 from herald_sim.model.deck_water import DeckWater
-from herald_sim.model.hydrostatics import gz_m, lateral_force_depth_m
+from herald_sim.model.kernel import (
+    DELTA, MAX_DRIFT_RAD, MIN_RUDDER_INFLOW_M_S, MIN_SPEED_M_S, MW, P, PHI, PSI, R,
+    STATE_NAMES, STATE_UNITS, U, V, X0, Y0)
 from herald_sim.model.particulars import known, ModelConfig, resolve_derived
+from herald_sim.model.scenario import Current
+import numpy as np
 
-STATE_NAMES = ('u', 'v', 'r', 'phi', 'p', 'psi', 'x0', 'y0', 'm_w', 'delta')
-STATE_UNITS = ('m/s', 'm/s', 'rad/s', 'rad', 'rad/s', 'rad', 'm', 'm', 'kg', 'rad')
-U, V, R, PHI, P, PSI, X0, Y0, MW, DELTA = range(len(STATE_NAMES))
+__all__ = [
+    # The state layout and the guards of §7, defined with the kernel that uses them.
+    'DELTA', 'MAX_DRIFT_RAD', 'MIN_RUDDER_INFLOW_M_S', 'MIN_SPEED_M_S', 'MW', 'P', 'PHI',
+    'PSI', 'R', 'STATE_NAMES', 'STATE_UNITS', 'U', 'V', 'X0', 'Y0',
+    'Inputs', 'Loads', 'model_parameters', 'ParameterArrays', 'ShipDynamics']
 
-MIN_SPEED_M_S = 0.5
-"""Speed floor of the nondimensionalisation (MODEL.md §7 guards)."""
-MAX_DRIFT_RAD = 0.5 * math.pi
-MIN_RUDDER_INFLOW_M_S = 0.1
+ParameterArrays = Tuple[np.ndarray, np.ndarray]
+"""The kernel's model parameters (float64) and option codes (int64) of a configuration."""
 
 
 class Inputs(NamedTuple):
@@ -69,20 +78,117 @@ class Loads(NamedTuple):
     surge_propulsion: float
 
 
-@dataclass(frozen=True)
-class Current:
-    """Earth-fixed current for the ground track only (MODEL.md §4.3); no dynamic effect."""
+@lru_cache(maxsize=1024)
+def model_parameters(config: ModelConfig, freeze_turning: bool = False,
+                     current: Current = Current()) -> ParameterArrays:
+    """
+    Return the kernel's parameters and option codes for a configuration (cached).
 
-    north_m_s: float = 0.0
-    east_m_s: float = 0.0
+    Everything the right-hand side needs that does not change during a run, in SI:
+    the nondimensionalising factors 1/2 rho L d and 1/2 rho L^2 d, the masses, the
+    inverse of the sway-yaw mass matrix (eqs. 2, 3, 7, 8), the hull derivatives (with
+    the shallow-water factor), the roll inertia and damping, the rudder factors of
+    Hirano §2.5, the track-only current and the water particulars.  The arrays are
+    shared between callers (the cache): never write to them.
+    """
+    config = resolve_derived(config)
+    ship, hull, rudder, opt = config.ship, config.hull, config.rudder, config.options
+    m = ship.mass_kg
+    rho = ship.water_density_kg_m3
+    length, draught = ship.length_m, ship.draught_m
+    q_force = 0.5 * rho * length * draught
+    i_zz = m * (ship.kzz_over_length * length) ** 2
+    kzz_added = (ship.kzz_over_length if opt.jzz_scales_with_izz
+                 else ship.added_inertia_kzz_over_length)
+    j_zz = ship.jzz_over_izz * m * (kzz_added * length) ** 2
+    roll_inertia = m * (ship.kxx_over_breadth * ship.breadth_m) ** 2
+    m_y = ship.my_over_m * m
+    a11, a12, a22 = m + m_y, m_y * ship.x_a_m, i_zz + j_zz
+    det = a11 * a22 - a12 * a12
+    resistance = q_force * hull.resistance_x_h0
+    shallow = hull.shallow_water_factor if opt.shallow_water else 1.0
+    a_h = known(rudder.hull_interaction_a_h)
+    water = DeckWater.from_config(config)
+    values = {
+        kernel.P_LENGTH: length,
+        kernel.P_Q_FORCE: q_force,
+        kernel.P_Q_MOMENT: q_force * length,
+        kernel.P_MASS: m,
+        kernel.P_MASS_X: ship.mx_over_m * m,
+        kernel.P_MASS_Y: m_y,
+        kernel.P_INV_11: a22 / det,
+        kernel.P_INV_12: -a12 / det,
+        kernel.P_INV_22: a11 / det,
+        kernel.P_X_A: ship.x_a_m,
+        # Eq. (6): thrust = throttle * R(V_service); resistance 1/2 rho L d X'_h0 V^2.
+        kernel.P_RESISTANCE: resistance,
+        kernel.P_FULL_THRUST: resistance * ship.service_speed_m_s ** 2,
+        kernel.P_INGRESS_DRAG: opt.ingress_momentum_drag,
+        kernel.P_Y_BETA: hull.y_beta * shallow,
+        kernel.P_Y_R: hull.y_r,
+        kernel.P_Y_BB: hull.y_beta_beta,
+        kernel.P_Y_BR: hull.y_beta_r,
+        kernel.P_Y_RR: hull.y_r_r,
+        kernel.P_N_BETA: hull.n_beta * shallow,
+        kernel.P_N_R: hull.n_r,
+        kernel.P_N_RR: hull.n_r_r,
+        kernel.P_N_BBR: hull.n_beta_beta_r,
+        kernel.P_N_BRR: hull.n_beta_r_r,
+        kernel.P_N_PHI: hull.n_phi,
+        kernel.P_KAPPA_BETA: hull.kappa_beta_per_deg,
+        kernel.P_KAPPA_R: hull.kappa_r_per_deg,
+        kernel.P_HEEL_CAP_DEG: math.degrees(opt.heel_cap_rad),
+        kernel.P_OG: ship.og_m,
+        kernel.P_DRAUGHT: draught,
+        kernel.P_BREADTH: ship.breadth_m,
+        kernel.P_BREADTH_CUBED: water.breadth_m ** 3,
+        kernel.P_HH_OVER_DE: ship.hh_over_de,
+        kernel.P_GM: ship.gm_m,
+        kernel.P_WEIGHT: ship.weight_n,
+        kernel.P_ROLL_DAMPING: 2.0 * ship.roll_damping_ratio * math.sqrt(
+            ship.weight_n * ship.gm_m * roll_inertia),
+        kernel.P_ROLL_INERTIA: roll_inertia,
+        # MMG rudder (Hirano §2.5).
+        kernel.P_RUDDER_Q: 0.5 * rho * known(rudder.area_m2) * rudder.lift_slope_f_alpha,
+        kernel.P_RUDDER_X: 1.0 - rudder.thrust_deduction_t_r,
+        kernel.P_RUDDER_Y: 1.0 + a_h,
+        kernel.P_RUDDER_N: (rudder.x_r_over_length + a_h * rudder.x_h_over_length) * length,
+        kernel.P_RUDDER_K: (1.0 + a_h) * known(rudder.z_r_m),
+        kernel.P_RUDDER_L: rudder.l_r_over_length * length,
+        kernel.P_GAMMA_R: known(rudder.flow_straightening_gamma_r),
+        kernel.P_RUDDER_MAX: rudder.max_angle_rad,
+        kernel.P_RUDDER_RATE: rudder.max_rate_rad_s,
+        kernel.P_RUDDER_TAU: rudder.servo_time_constant_s,
+        kernel.P_CURRENT_NORTH: current.north_m_s,
+        kernel.P_CURRENT_EAST: current.east_m_s,
+        kernel.P_WATER_DENSITY: water.density_kg_m3,
+        kernel.P_GRAVITY: water.gravity_m_s2,
+        kernel.P_TAN_TRIM: water.tan_trim,
+        kernel.P_G_G: water.g_g_m,
+        kernel.P_DECK_LENGTH: water.deck.length_m,
+    }
+    params = np.empty(kernel.N_PARAMETERS)
+    assert len(values) == kernel.N_PARAMETERS
+    for index, value in values.items():
+        params[index] = value
+    codes = np.array([
+        kernel.CHOICE_CODES['water_formula'][opt.water_formula], int(opt.cosphi_in_kw),
+        kernel.CHOICE_CODES['gz_curve'][opt.gz_curve],
+        kernel.CHOICE_CODES['turning_force'][opt.turning_force],
+        kernel.CHOICE_CODES['heel_coupling'][opt.heel_coupling], int(opt.rudder_inflow),
+        int(opt.xa_centripetal_terms), kernel.CHOICE_CODES['resistance_speed'][
+            opt.resistance_speed],
+        kernel.CHOICE_CODES['ingress_latch_speed'][opt.ingress_latch_speed],
+        int(freeze_turning)], dtype=np.int64)
+    return params, codes
 
 
 class ShipDynamics:
     """
-    Evaluate the equations of motion for one configuration.
+    The equations of motion of one configuration, evaluated by the compiled kernel.
 
-    Constants are computed once here; ``evaluate`` is the hot path, written in
-    scalar ``math`` for speed.  ``freeze_turning`` holds u, v, r (Run 1: roll only).
+    ``freeze_turning`` holds u, v, r (Run 1: roll only); ``current`` moves the ground
+    track only (MODEL.md §4.3).
     """
 
     def __init__(self, config: ModelConfig, freeze_turning: bool = False,
@@ -91,59 +197,12 @@ class ShipDynamics:
         self.config = config
         self.freeze_turning = freeze_turning
         self.current = current
-        ship, hull, rudder, opt = config.ship, config.hull, config.rudder, config.options
-        m = ship.mass_kg
-        rho = ship.water_density_kg_m3
-        length, draught = ship.length_m, ship.draught_m
-        self._length = length
-        self._q_force = 0.5 * rho * length * draught
-        self._q_moment = self._q_force * length
-        self._m = m
-        self._m_x = ship.mx_over_m * m
-        self._m_y = ship.my_over_m * m
-        i_zz = m * (ship.kzz_over_length * length) ** 2
-        kzz_added = (ship.kzz_over_length if opt.jzz_scales_with_izz
-                     else ship.added_inertia_kzz_over_length)
-        j_zz = ship.jzz_over_izz * m * (kzz_added * length) ** 2
-        self.roll_inertia_kg_m2 = m * (ship.kxx_over_breadth * ship.breadth_m) ** 2
-        self.weight_n = ship.weight_n
-        self.roll_damping_n_m_s = 2.0 * ship.roll_damping_ratio * math.sqrt(
-            self.weight_n * ship.gm_m * self.roll_inertia_kg_m2)
-        # 2x2 sway-yaw mass matrix (eqs. 2, 3, 7, 8) and its inverse.
-        a11, a12, a22 = m + self._m_y, self._m_y * ship.x_a_m, i_zz + j_zz
-        det = a11 * a22 - a12 * a12
-        self._inv = (a22 / det, -a12 / det, a11 / det)
-        self._xa = ship.x_a_m
-        self._xa_terms = opt.xa_centripetal_terms
-        # Eq. (6): thrust = throttle * R(V_service); resistance 1/2 rho L d X'_h0 V^2.
-        self._resistance_coeff = self._q_force * hull.resistance_x_h0
-        self.full_thrust_n = self._resistance_coeff * ship.service_speed_m_s ** 2
-        self._resistance_on_u = opt.resistance_speed == 'u'
-        shallow = hull.shallow_water_factor if opt.shallow_water else 1.0
-        self._y = (hull.y_beta * shallow, hull.y_r, hull.y_beta_beta, hull.y_beta_r, hull.y_r_r)
-        self._n = (hull.n_beta * shallow, hull.n_r, hull.n_r_r, hull.n_beta_beta_r,
-                   hull.n_beta_r_r, hull.n_phi)
-        self._kappa = (hull.kappa_beta_per_deg, hull.kappa_r_per_deg)
-        self._coupling = opt.heel_coupling
-        self._heel_cap_deg = math.degrees(opt.heel_cap_rad)
-        self._zh = (ship.og_m, draught, ship.breadth_m, ship.hh_over_de)
-        self._gm, self._gz_curve = ship.gm_m, opt.gz_curve
-        self._turning_force = opt.turning_force
-        self._ingress_drag = opt.ingress_momentum_drag
+        self.params, self.codes = model_parameters(config, freeze_turning, current)
+        self.roll_inertia_kg_m2 = float(self.params[kernel.P_ROLL_INERTIA])
+        self.weight_n = float(self.params[kernel.P_WEIGHT])
+        self.roll_damping_n_m_s = float(self.params[kernel.P_ROLL_DAMPING])
+        self.full_thrust_n = float(self.params[kernel.P_FULL_THRUST])
         self.water = DeckWater.from_config(config)
-        # MMG rudder (Hirano §2.5).
-        self._rudder_q = 0.5 * rho * known(rudder.area_m2) * rudder.lift_slope_f_alpha
-        a_h = known(rudder.hull_interaction_a_h)
-        self._rudder_x = 1.0 - rudder.thrust_deduction_t_r
-        self._rudder_y = 1.0 + a_h
-        self._rudder_n = (rudder.x_r_over_length + a_h * rudder.x_h_over_length) * length
-        self._rudder_k = (1.0 + a_h) * known(rudder.z_r_m)
-        self._rudder_inflow = opt.rudder_inflow
-        self._rudder_l = rudder.l_r_over_length * length
-        self._gamma_r = known(rudder.flow_straightening_gamma_r)
-        self._rudder_max = rudder.max_angle_rad
-        self._rudder_rate = rudder.max_rate_rad_s
-        self._rudder_tau = rudder.servo_time_constant_s
 
     def derivatives(self, y: Sequence[float], inputs: Inputs) -> List[float]:
         """Return dy/dt for state ``y`` (see the module docstring)."""
@@ -156,86 +215,9 @@ class ShipDynamics:
     def evaluate(self, y: Sequence[float],
                  inputs: Inputs) -> Tuple[List[float], Tuple[float, ...]]:
         """Return (dy/dt as a list, the ``Loads`` values as a tuple) at state ``y``."""
-        u, v, r, phi, p, psi, _, _, m_w, delta = y
-        speed = math.sqrt(u * u + v * v)
-        speed_nd = max(speed, MIN_SPEED_M_S)
-        beta = max(-MAX_DRIFT_RAD, min(MAX_DRIFT_RAD, math.atan2(-v, u)))
-        r_nd = r * self._length / speed_nd
-        q_force = self._q_force * speed_nd * speed_nd
-        q_moment = self._q_moment * speed_nd * speed_nd
-        abs_beta, abs_r = abs(beta), abs(r_nd)
-        # Eq. (9): hull lifting force.
-        yb, yr, ybb, ybr, yrr = self._y
-        y_h0 = q_force * (yb * beta + yr * r_nd + ybb * beta * abs_beta + ybr * beta * abs_r
-                          + yrr * r_nd * abs_r)
-        # Eq. (10): upright yaw moment; eq. (11): heel coupling (Hirano eq. 9).
-        nb, nr, nrr, nbbr, nbrr, nphi = self._n
-        n_h0 = q_moment * (nb * beta + nr * r_nd + nrr * r_nd * abs_r
-                           + nbbr * beta * beta * r_nd + nbrr * beta * r_nd * r_nd)
-        heel_deg = math.degrees(abs(phi))
-        if self._coupling == 'cap':
-            heel_deg = min(heel_deg, self._heel_cap_deg)
-        ratio_b = self._kappa[0] * heel_deg
-        ratio_r = self._kappa[1] * heel_deg
-        if self._coupling != 'linear':
-            ratio_r = max(ratio_r, -1.0)
-        n_h1 = q_moment * (ratio_b * nb * beta + ratio_r * nr * r_nd + nphi * phi)
-        # Eq. (6): propulsion minus resistance.
-        if self._resistance_on_u:
-            resistance = self._resistance_coeff * u * abs(u)
-        else:
-            resistance = self._resistance_coeff * speed * speed * (u / max(abs(u), MIN_SPEED_M_S))
-        x_prop = inputs.throttle * self.full_thrust_n - resistance
-        if self._ingress_drag:
-            # Momentum of the inflow: water entering at rest is accelerated to u [C].
-            x_prop -= self._ingress_drag * inputs.ingress_kg_s * u
-        # Hirano §2.5: MMG rudder normal force.
-        u_r = max(u, MIN_RUDDER_INFLOW_M_S)
-        if self._rudder_inflow:
-            v_r = self._gamma_r * (v + self._rudder_l * r)
-            alpha_r = delta + math.atan(v_r / u_r)
-            inflow2 = u_r * u_r + v_r * v_r
-        else:
-            alpha_r = delta
-            inflow2 = u_r * u_r
-        f_n = self._rudder_q * inflow2 * math.sin(alpha_r)
-        cos_d = math.cos(delta)
-        x_r = -self._rudder_x * f_n * math.sin(delta)
-        y_r = -self._rudder_y * f_n * cos_d
-        n_r = -self._rudder_n * f_n * cos_d
-        k_r = self._rudder_k * f_n * cos_d
-        m, m_x, m_y = self._m, self._m_x, self._m_y
-        if self.freeze_turning:
-            du = dv = dr = 0.0
-        else:
-            x_sum = (m + m_y) * v * r + x_prop + x_r
-            n_sum = n_h0 + n_h1 + n_r
-            if self._xa_terms:
-                x_sum += m_y * self._xa * r * r
-                n_sum -= m_y * self._xa * u * r
-            du = x_sum / (m + m_x)
-            y_sum = -(m + m_x) * u * r + y_h0 + y_r
-            i11, i12, i22 = self._inv
-            dv = i11 * y_sum + i12 * n_sum
-            dr = i12 * y_sum + i22 * n_sum
-        # Eqs. (12), (14): heeling moment of turning, K_turn = -Z_h Y_h.
-        z_h = lateral_force_depth_m(phi, *self._zh)
-        y_turn = y_h0
-        if self._turning_force == 'steady':
-            y_turn -= m_x * u * r
-        elif self._turning_force == 'full':
-            y_turn += -m_y * dv - m_x * u * r - m_y * self._xa * dr
-        k_turn = -z_h * y_turn
-        k_water = self.water.moment_n_m(m_w, phi)
-        k_restoring = -self.weight_n * gz_m(phi, self._gm, self._gz_curve)
-        k_damping = -self.roll_damping_n_m_s * p
-        dp = (k_turn + k_r + k_water + k_restoring + k_damping) / self.roll_inertia_kg_m2
-        cos_psi, sin_psi = math.cos(psi), math.sin(psi)
-        rudder_target = max(-self._rudder_max, min(self._rudder_max, inputs.rudder_cmd_rad))
-        d_delta = max(-self._rudder_rate,
-                      min(self._rudder_rate, (rudder_target - delta) / self._rudder_tau))
-        deriv = [du, dv, dr, p, dp, r,
-                 u * cos_psi - v * sin_psi + self.current.north_m_s,
-                 u * sin_psi + v * cos_psi + self.current.east_m_s,
-                 inputs.ingress_kg_s, d_delta]
-        return deriv, (k_water, k_turn, k_restoring, k_r, k_damping, y_h0, n_h0 + n_h1, x_prop)
+        deriv = np.empty(kernel.N_STATE)
+        loads = np.empty(kernel.N_LOADS)
+        kernel.rhs(np.asarray(y, dtype=np.float64), float(inputs.rudder_cmd_rad),
+                   float(inputs.throttle), float(inputs.ingress_kg_s), self.params,
+                   self.codes, deriv, loads)
+        return deriv.tolist(), tuple(loads.tolist())

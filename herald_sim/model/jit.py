@@ -1,0 +1,82 @@
+"""
+numba for the model kernel: compiled, cached functions that still run as plain Python.
+
+``compiled(func)`` is ``numba.njit(cache=True)`` (no ``fastmath``: the results are
+bit-identical whatever the driver, and IEEE operations keep the order written);
+``compiled_parallel`` adds ``parallel=True`` for loops over ``prange``.
+
+The cache.  numba writes it beside the module (``__pycache__``), else under the user's
+cache directory, else, unless ``NUMBA_CACHE_DIR`` is set, fails to decorate the function
+at all ("no locator available").  A read-only install (a system package, a colcon
+install owned by another user) with no writable home must still run, so if no location
+works the cache goes to ``$TMPDIR/herald_sim-numba-<uid>`` (``FALLBACK_CACHE_DIR``),
+and if that cannot be written either the functions are compiled without a cache (once
+per process, a few seconds).
+
+Plain Python.  With ``NUMBA_DISABLE_JIT=1`` numba returns every function unchanged
+(debugging, coverage); without numba installed at all the decorators do the same and
+``prange`` is ``range``.  The kernel's source is the same in all three cases.
+"""
+
+import os
+from pathlib import Path
+import tempfile
+from typing import Any, Callable, cast, TypeVar
+import warnings
+
+NUMBA: Any
+"""The numba module, or None without numba (typed Any: its config is set at run time)."""
+try:
+    import numba
+    NUMBA = numba
+except ImportError:  # pragma: no cover - the venv and package.xml install numba
+    NUMBA = None
+
+F = TypeVar('F', bound=Callable[..., Any])
+
+FALLBACK_CACHE_DIR = Path(tempfile.gettempdir()) / f'herald_sim-numba-{os.getuid()}'
+"""Where the kernel's cache goes when numba finds no writable location of its own."""
+
+prange: Any = range if NUMBA is None else NUMBA.prange
+"""``range`` that a ``compiled_parallel`` function runs on all threads."""
+
+
+def compiled(func: F) -> F:
+    """Return ``func`` compiled with numba and cached (``func`` itself without numba)."""
+    return _decorate(func, parallel=False)
+
+
+def compiled_parallel(func: F) -> F:
+    """Return ``func`` compiled with numba for its ``prange`` loops, and cached."""
+    return _decorate(func, parallel=True)
+
+
+def jit_enabled() -> bool:
+    """Whether the kernel runs compiled (numba installed and NUMBA_DISABLE_JIT unset)."""
+    return NUMBA is not None and not NUMBA.config.DISABLE_JIT
+
+
+_CACHE_STATE = {'cache': True}
+"""False once no cache location worked: later functions compile without one."""
+
+
+def _decorate(func: F, parallel: bool) -> F:
+    if NUMBA is None:
+        return func
+    if _CACHE_STATE['cache']:
+        try:
+            return cast(F, NUMBA.njit(cache=True, parallel=parallel)(func))
+        except RuntimeError:  # no writable cache location beside the module nor for the user
+            pass
+        if not NUMBA.config.CACHE_DIR:
+            NUMBA.config.CACHE_DIR = str(FALLBACK_CACHE_DIR)
+            try:
+                return cast(F, NUMBA.njit(cache=True, parallel=parallel)(func))
+            except RuntimeError:
+                pass
+        _CACHE_STATE['cache'] = False
+        warnings.warn(f'herald_sim: no writable numba cache directory (beside '
+                      f'{func.__module__}, the user cache, {NUMBA.config.CACHE_DIR}): the '
+                      'model kernel is compiled anew in every process', RuntimeWarning,
+                      stacklevel=3)
+    return cast(F, NUMBA.njit(cache=False, parallel=parallel)(func))

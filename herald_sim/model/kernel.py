@@ -1,0 +1,742 @@
+"""
+The compiled model kernel: every equation of the model and of a run, written once.
+
+Everything the equations of motion compute, and everything a run does per step, is
+here, compiled with numba (``herald_sim.model.jit``): the restoring arm and the depth of
+the hull force (MODEL.md §3.5), the water on G deck (eqs. 15, 16 and the exact box,
+§3.6), the right-hand side with every option (§2, §3), the RK4 and (1,1) Pade steps
+(§7), the rudder servo, the ingress phases and latch (§4.1), the stop at the stop angle
+with the state interpolated to the crossing, and whole runs of many cases for the batch
+driver.  ``Simulator`` (one step per call), the batch driver (whole runs) and the
+Python-facing functions of ``hydrostatics``, ``deck_water``, ``box_deck`` and
+``dynamics`` all call these functions: there is no second copy of an equation.
+
+One module on purpose: numba's cache of a function is invalidated only when the file
+that defines it changes, and the globals it reads are frozen into the cache.  So every
+compiled function, and every constant a compiled function reads, is defined in this
+file; other modules import the constants from here.
+
+Data layout (all float64 arrays C-contiguous, the option codes int64):
+
+* state ``y``: ``STATE_NAMES`` (u, v, r, phi, p, psi, x0, y0, m_w, delta), SI;
+* model parameters ``p`` (``P_*``) and option codes ``c`` (``C_*``), packed once per
+  configuration by ``dynamics.model_parameters``;
+* case ``k`` (``K_*``): step, stop angle, end time, integrator;
+* run record ``run`` (``R_*``): the state, time, step count, capsize, ingress latch and
+  the inputs in force, updated in place by ``advance``;
+* ingress phases (``PH_*`` columns, one row per phase; NaN for a null duration or stop
+  fraction), timeline commands (``CM_*`` columns: the tick at which a command acts and
+  its rudder and throttle, NaN when unchanged).
+
+Operation order and guards are those of the pure-Python model this replaced (its
+outputs are kept in test/data/baseline_issue11.json); no ``fastmath``, so the results
+do not depend on the driver, the chunking of a batch or the number of threads.
+"""
+
+import math
+from typing import Tuple
+
+from herald_sim.model.jit import compiled, compiled_parallel, prange
+import numpy as np
+import numpy.typing as npt
+
+Array = npt.NDArray[np.float64]
+Codes = npt.NDArray[np.int64]
+
+# ------------------------------------------------------------------------ layouts
+
+STATE_NAMES = ('u', 'v', 'r', 'phi', 'p', 'psi', 'x0', 'y0', 'm_w', 'delta')
+STATE_UNITS = ('m/s', 'm/s', 'rad/s', 'rad', 'rad/s', 'rad', 'm', 'm', 'kg', 'rad')
+U, V, R, PHI, P, PSI, X0, Y0, MW, DELTA = range(len(STATE_NAMES))
+N_STATE = len(STATE_NAMES)
+N_LOADS = 8
+"""roll: water, turning, restoring, rudder, damping; sway lift; yaw; surge propulsion."""
+
+PARAMETERS = (
+    'length_m', 'q_force', 'q_moment', 'mass_kg', 'mass_x_kg', 'mass_y_kg',
+    'inverse_11', 'inverse_12', 'inverse_22', 'x_a_m', 'resistance_coeff', 'full_thrust_n',
+    'ingress_drag', 'y_beta', 'y_r', 'y_beta_beta', 'y_beta_r', 'y_r_r', 'n_beta', 'n_r',
+    'n_r_r', 'n_beta_beta_r', 'n_beta_r_r', 'n_phi', 'kappa_beta', 'kappa_r',
+    'heel_cap_deg', 'og_m', 'draught_m', 'breadth_m', 'breadth_cubed_m3', 'hh_over_de',
+    'gm_m', 'weight_n', 'roll_damping', 'roll_inertia', 'rudder_q', 'rudder_x', 'rudder_y',
+    'rudder_n', 'rudder_k', 'rudder_l_m', 'gamma_r', 'rudder_max_rad', 'rudder_rate_rad_s',
+    'rudder_tau_s', 'current_north_m_s', 'current_east_m_s', 'water_density', 'gravity',
+    'tan_trim', 'g_g_m', 'deck_length_m')
+"""Model parameters ``p``, in SI; ``dynamics.model_parameters`` says what each is."""
+(P_LENGTH, P_Q_FORCE, P_Q_MOMENT, P_MASS, P_MASS_X, P_MASS_Y, P_INV_11, P_INV_12,
+ P_INV_22, P_X_A, P_RESISTANCE, P_FULL_THRUST, P_INGRESS_DRAG, P_Y_BETA, P_Y_R, P_Y_BB,
+ P_Y_BR, P_Y_RR, P_N_BETA, P_N_R, P_N_RR, P_N_BBR, P_N_BRR, P_N_PHI, P_KAPPA_BETA,
+ P_KAPPA_R, P_HEEL_CAP_DEG, P_OG, P_DRAUGHT, P_BREADTH, P_BREADTH_CUBED, P_HH_OVER_DE,
+ P_GM, P_WEIGHT, P_ROLL_DAMPING, P_ROLL_INERTIA, P_RUDDER_Q, P_RUDDER_X, P_RUDDER_Y,
+ P_RUDDER_N, P_RUDDER_K, P_RUDDER_L, P_GAMMA_R, P_RUDDER_MAX, P_RUDDER_RATE, P_RUDDER_TAU,
+ P_CURRENT_NORTH, P_CURRENT_EAST, P_WATER_DENSITY, P_GRAVITY, P_TAN_TRIM, P_G_G,
+ P_DECK_LENGTH) = range(len(PARAMETERS))
+N_PARAMETERS = len(PARAMETERS)
+
+OPTION_CODES = ('water_formula', 'cosphi_in_kw', 'gz_curve', 'turning_force',
+                'heel_coupling', 'rudder_inflow', 'xa_centripetal_terms',
+                'resistance_speed', 'ingress_latch_speed', 'freeze_turning')
+"""Option codes ``c``: the choices below as integers, the flags as 0 or 1."""
+(C_WATER, C_COSPHI, C_GZ, C_TURNING, C_COUPLING, C_RUDDER_INFLOW, C_XA_TERMS,
+ C_RESISTANCE_SPEED, C_LATCH_SPEED, C_FREEZE_TURNING) = range(len(OPTION_CODES))
+N_CODES = len(OPTION_CODES)
+
+CHOICE_CODES = {
+    'water_formula': {'eq16': 0, 'eq15': 1, 'box': 2},
+    'gz_curve': {'smooth': 0, 'linear': 1},
+    'turning_force': {'lift': 0, 'steady': 1, 'full': 2},
+    'heel_coupling': {'clip': 0, 'linear': 1, 'cap': 2},
+    'resistance_speed': {'V': 0, 'u': 1},
+    'ingress_latch_speed': {'V': 0, 'u': 1},
+}
+"""The integer code of each choice of a ``ModelOptions`` choice field."""
+WATER_EQ16, WATER_EQ15, WATER_BOX = (CHOICE_CODES['water_formula'][name]
+                                     for name in ('eq16', 'eq15', 'box'))
+GZ_SMOOTH = CHOICE_CODES['gz_curve']['smooth']
+TURNING_STEADY, TURNING_FULL = (CHOICE_CODES['turning_force'][name]
+                                for name in ('steady', 'full'))
+COUPLING_LINEAR, COUPLING_CAP = (CHOICE_CODES['heel_coupling'][name]
+                                 for name in ('linear', 'cap'))
+SPEED_U = CHOICE_CODES['resistance_speed']['u']
+INTEGRATOR_CODES = {'rk4': 0, 'pade': 1}
+RK4 = INTEGRATOR_CODES['rk4']
+
+CASE = ('dt_s', 'stop_heel_rad', 't_end_s', 'integrator')
+K_DT, K_STOP_HEEL, K_T_END, K_INTEGRATOR = range(len(CASE))
+N_CASE = len(CASE)
+
+RUN = STATE_NAMES + ('time_s', 'steps', 'capsized', 'capsize_time_s', 'ingress_stop_s',
+                     'rudder_cmd_rad', 'throttle', 'ingress_kg_s', 'phase',
+                     'reference_speed_m_s', 'ingress_on')
+"""The run record: NaN for a capsize or ingress stop that has not happened."""
+(R_TIME, R_STEPS, R_CAPSIZED, R_CAPSIZE_TIME, R_INGRESS_STOP, R_RUDDER_CMD, R_THROTTLE,
+ R_INGRESS, R_PHASE, R_REFERENCE_SPEED, R_INGRESS_ON) = range(N_STATE, len(RUN))
+N_RUN = len(RUN)
+
+PHASE_COLUMNS = ('rate_kg_s', 'start_s', 'duration_s', 'stop_speed_fraction')
+PH_RATE, PH_START, PH_DURATION, PH_STOP_FRACTION = range(len(PHASE_COLUMNS))
+COMMAND_COLUMNS = ('tick', 'rudder_rad', 'throttle')
+CM_TICK, CM_RUDDER, CM_THROTTLE = range(len(COMMAND_COLUMNS))
+
+OUTCOME = ('status', 'samples', 'capsized', 'capsize_time_s', 'ingress_stop_s',
+           'initial_heading_rad') + STATE_NAMES
+"""A whole run's outcome: status, samples recorded, the end state (the last sample)
+and the heading at the start."""
+O_STATUS, O_SAMPLES, O_CAPSIZED, O_CAPSIZE_TIME, O_INGRESS_STOP, O_PSI0 = range(6)
+O_STATE = 6
+N_OUTCOME = len(OUTCOME)
+OK, NON_FINITE, OVERFLOW = 0.0, 1.0, 2.0
+"""Statuses: ran to its end; stopped at a non-finite state; more samples than the
+buffers hold (a sizing error of the caller)."""
+
+# Work rows of the integrators (each N_STATE wide).
+W_K1, W_K2, W_K3, W_K4, W_TMP, W_INCREMENT, W_NEW, W_LOADS = range(8)
+W_JACOBIAN = 8
+W_MATRIX = W_JACOBIAN + N_STATE
+WORK_ROWS = W_MATRIX + N_STATE
+
+# ---------------------------------------------------------------------- constants
+
+TIME_TOLERANCE_S = 1e-6
+"""Two times closer than this are the same instant: timeline entries, ingress phase starts
+and ends, the end time.  Far below any step, far above the rounding of step sums."""
+MIN_SPEED_M_S = 0.5
+"""Speed floor of the nondimensionalisation (MODEL.md §7 guards)."""
+MAX_DRIFT_RAD = 0.5 * math.pi
+MIN_RUDDER_INFLOW_M_S = 0.1
+SMOOTH_KNEE_RAD = math.radians(25.0)
+LINEAR_KNEE_RAD = math.radians(30.0)
+VANISHING_ANGLE_RAD = math.radians(57.0)
+SMOOTH_SPAN_RAD = VANISHING_ANGLE_RAD - SMOOTH_KNEE_RAD
+SMOOTH_SPAN_SQUARED = SMOOTH_SPAN_RAD ** 2
+MAX_WATER_HEEL_RAD = math.radians(85.0)
+"""The wedge formulas are valid for 0 < |phi| < 90 deg; beyond 85 deg they are held."""
+WEDGE_SHAPES = {
+    # formula: (centroid coefficient k, volume factor n); a = (n V tan(a)/tan^2 phi)^(1/3)
+    'eq16': (4.0 ** (1.0 / 3.0) / 3.0, 4.0),   # printed 0.529: V = abc/4, centroid a/3
+    'eq15': (6.0 ** (1.0 / 3.0) / 4.0, 6.0),   # printed 0.454: tetrahedron, centroid a/4
+}
+EQ16_K, EQ16_N = WEDGE_SHAPES['eq16']
+EQ15_K, EQ15_N = WEDGE_SHAPES['eq15']
+BOX_NEWTON_MAX_ITER = 50
+JACOBIAN_SCALE = (1.0, 0.1, 1e-3, 1e-3, 1e-3, 1e-2, 1.0, 1.0, 1e3, 1e-3)
+"""Per-state floors of the finite-difference steps of the Pade Jacobian."""
+
+
+# ------------------------------------------------------------ hydrostatics (§3.5)
+
+@compiled
+def gz_arm(heel_rad: float, gm_m: float, curve: int) -> float:
+    """
+    Return the righting arm GZ in metres (odd in heel); ``curve`` is a gz_curve code.
+
+    'smooth' (C1): GM*a up to 25 deg, then the parabola GM(a25 + x) - c x^2 that peaks
+    at 34 deg and vanishes at 57 deg.  'linear': GM*a up to 30 deg, then a straight line
+    to zero at 57 deg (and negative beyond).
+    """
+    a = abs(heel_rad)
+    if curve == GZ_SMOOTH:
+        if a <= SMOOTH_KNEE_RAD:
+            arm = gm_m * a
+        else:
+            c = gm_m * (SMOOTH_KNEE_RAD + SMOOTH_SPAN_RAD) / SMOOTH_SPAN_SQUARED
+            x = a - SMOOTH_KNEE_RAD
+            arm = gm_m * (SMOOTH_KNEE_RAD + x) - c * x * x
+    elif a <= LINEAR_KNEE_RAD:
+        arm = gm_m * a
+    else:
+        peak = gm_m * LINEAR_KNEE_RAD
+        arm = peak * (VANISHING_ANGLE_RAD - a) / (VANISHING_ANGLE_RAD - LINEAR_KNEE_RAD)
+    return math.copysign(arm, heel_rad)
+
+
+@compiled
+def force_depth(heel_rad: float, og_m: float, draught_m: float, breadth_m: float,
+                hh_over_de: float) -> float:
+    """Return Z_h, eq. (14): OG cos|phi| + (H_h/d_e)(d cos|phi| + (B/2) sin|phi|)."""
+    c = math.cos(heel_rad)
+    s = abs(math.sin(heel_rad))
+    return og_m * c + hh_over_de * (draught_m * c + 0.5 * breadth_m * s)
+
+
+# ------------------------------------------------------------- deck water (§3.6)
+
+@compiled
+def wedge_lever(volume_m3: float, heel_rad: float, breadth_m: float, breadth_cubed_m3: float,
+                tan_trim: float, g_g_m: float, formula: int, cosphi: int) -> float:
+    """
+    Return the heeling lever (m) of eq. (16) or (15) with the small-heel regime.
+
+    lever = cos(phi) [B/2 - k (V tan(alpha)/tan^2 phi)^(1/3) (1 - tan^2 phi) - G_g tan phi]
+    for |phi| >= phi_t, tan(phi_t) = sqrt(n V tan(alpha) / B^3), and lever(phi_t)
+    tan|phi| / tan(phi_t) below it; sign(phi) lever(|phi|).  ``breadth_cubed_m3`` is B^3.
+    """
+    if volume_m3 <= 0.0 or heel_rad == 0.0:
+        return 0.0
+    if formula == WATER_EQ15:
+        k, n = EQ15_K, EQ15_N
+    else:
+        k, n = EQ16_K, EQ16_N
+    spread = volume_m3 * tan_trim
+    tan_t = math.sqrt(n * spread / breadth_cubed_m3)
+    tan_heel = math.tan(min(abs(heel_rad), MAX_WATER_HEEL_RAD))
+    tan_eval = max(tan_heel, tan_t)
+    tan2 = tan_eval * tan_eval
+    lever = 0.5 * breadth_m - k * (spread / tan2) ** (1.0 / 3.0) * (1.0 - tan2)
+    lever -= g_g_m * tan_eval
+    if cosphi:
+        lever /= math.sqrt(1.0 + tan2)
+    if tan_heel < tan_t:
+        lever *= tan_heel / tan_t
+    return math.copysign(lever, heel_rad)
+
+
+@compiled
+def box_body(volume_m3: float, heel_rad: float, tan_trim: float, length: float,
+             breadth: float) -> Tuple[float, float, float, float, float, float, float,
+                                      float, float]:
+    """
+    Solve the exact water body on the flat walled deck (``box_deck``'s method).
+
+    Return (D, H, xi_c, eta_c, zeta_c, wet_fraction, n3, drop_long, drop_tran): D the
+    depth in the low forward corner, H = h / n3 the depth the free surface would have
+    over the deck centre (negative if the centre is dry), the centroid, the wetted
+    fraction of the deck, n3 and the two depth drops across the deck.
+    """
+    sec_alpha = math.sqrt(1.0 + tan_trim * tan_trim)
+    q = math.tan(heel_rad) * sec_alpha  # d(depth)/d(eta)
+    n3 = math.cos(heel_rad) / sec_alpha
+    drop_long = tan_trim * length
+    drop_tran = abs(q) * breadth
+    if drop_long <= drop_tran:
+        s, t, u_is_long = drop_long, drop_tran, True
+    else:
+        s, t, u_is_long = drop_tran, drop_long, False
+    g = volume_m3 / (length * breadth)  # mean depth over the deck
+
+    if g <= 0.0:
+        # Empty: the centroid is the lowest deck point (limit of V -> 0).
+        xi_c = 0.5 * length if drop_long > 0.0 else 0.0
+        eta_c = math.copysign(0.5 * breadth, q) if q != 0.0 else 0.0
+        return (0.0, -0.5 * (s + t), xi_c, eta_c, 0.0, 0.0, n3, drop_long, drop_tran)
+
+    # m0 = g; mu, mv: first moments of the depth in u and v; mz: integral of depth^2 / 2.
+    if t <= 0.0:
+        depth = g
+        m0 = g
+        mu = mv = 0.5 * g
+        mz = 0.5 * g * g
+        wet = 1.0
+    elif g <= s * s / (6.0 * t):
+        # Regime 1: tetrahedron in the low corner (only possible for s > 0).
+        depth = (6.0 * s * t * g) ** (1.0 / 3.0)
+        m0 = depth * depth * depth / (6.0 * s * t)
+        mu = m0 * depth / (4.0 * s)
+        mv = m0 * depth / (4.0 * t)
+        mz = m0 * depth * 0.25
+        wet = depth * depth / (2.0 * s * t)
+    elif g <= (t * t - t * s + s * s / 3.0) / (2.0 * t):
+        # Regime 2: spans the gentle (u) direction, against the steep (v = 0) wall only.
+        depth = 0.5 * s + math.sqrt(max(2.0 * t * g - s * s / 12.0, 0.0))
+        depth = min(max(depth, s), t)
+        d2 = depth * depth
+        m0 = (d2 - depth * s + s * s / 3.0) / (2.0 * t)
+        mu = (0.5 * d2 - 2.0 * depth * s / 3.0 + 0.25 * s * s) / (2.0 * t)
+        cube = d2 * depth - 1.5 * d2 * s + depth * s * s - 0.25 * s * s * s
+        mv = cube / (6.0 * t * t)
+        mz = cube / (6.0 * t)
+        wet = (depth - 0.5 * s) / t
+    elif s > 0.0 and g < 0.5 * (s + t):
+        # Regime 3: all wet except a tetrahedron of depth deficit e in the high corner.
+        # Solve e^3 / (6 s t) - e + k = 0 on [0, s]; convex, slope in [-1, -1/2].
+        k = 0.5 * (s + t) - g
+        st6 = 6.0 * s * t
+        e = k
+        for _ in range(BOX_NEWTON_MAX_ITER):
+            f = e * e * e / st6 - e + k
+            step = f / (1.0 - 3.0 * e * e / st6)
+            e += step
+            if step <= 1e-15 * s:
+                break
+        e = min(max(e, 0.0), s)
+        depth = s + t - e
+        dry = e * e * e / st6
+        mean = depth - 0.5 * (s + t)
+        m0 = mean + dry
+        mu = 0.5 * depth - s / 3.0 - 0.25 * t + dry * (1.0 - e / (4.0 * s))
+        mv = 0.5 * depth - 0.25 * s - t / 3.0 + dry * (1.0 - e / (4.0 * t))
+        mz = 0.5 * (mean * mean + (s * s + t * t) / 12.0) - dry * e * 0.25
+        wet = 1.0 - e * e / (2.0 * s * t)
+    else:
+        # Regime 4: the whole deck is wet.
+        depth = g + 0.5 * (s + t)
+        m0 = g
+        mu = 0.5 * depth - s / 3.0 - 0.25 * t
+        mv = 0.5 * depth - 0.25 * s - t / 3.0
+        mz = 0.5 * (g * g + (s * s + t * t) / 12.0)
+        wet = 1.0
+
+    if u_is_long:
+        frac_aft, frac_side = mu / m0, mv / m0
+    else:
+        frac_aft, frac_side = mv / m0, mu / m0
+    xi_c = length * (0.5 - frac_aft) if drop_long > 0.0 else 0.0
+    eta_c = math.copysign(breadth * (0.5 - frac_side), q) if q != 0.0 else 0.0
+    zeta_c = mz / m0
+    return (depth, depth - 0.5 * (s + t), xi_c, eta_c, zeta_c, wet, n3, drop_long, drop_tran)
+
+
+@compiled
+def box_lever(volume_m3: float, heel_rad: float, tan_trim: float, length: float,
+              breadth: float, g_g_m: float, trim_in_rotation: bool) -> float:
+    """
+    Return the box water's heeling lever (m), the convention of eq. (16).
+
+    eta_c cos(phi) + (zeta_c - G_g) sin(phi); with ``trim_in_rotation`` zeta_c is its
+    height zeta_c cos(alpha) - xi_c sin(alpha) in the trimmed, unheeled frame.
+    """
+    if volume_m3 == 0.0 or heel_rad == 0.0:
+        return 0.0
+    _, _, xi_c, eta_c, zeta_c, _, _, _, _ = box_body(volume_m3, heel_rad, tan_trim, length,
+                                                     breadth)
+    if trim_in_rotation:
+        sec_alpha = math.sqrt(1.0 + tan_trim * tan_trim)
+        zeta_c = (zeta_c - xi_c * tan_trim) / sec_alpha
+    return eta_c * math.cos(heel_rad) + (zeta_c - g_g_m) * math.sin(heel_rad)
+
+
+@compiled
+def water_lever(water_kg: float, heel_rad: float, p: Array, c: Codes) -> float:
+    """Return the heeling lever (m) of the water on G deck: eq. (16), (15) or the box."""
+    volume = water_kg / p[P_WATER_DENSITY]
+    formula = c[C_WATER]
+    if formula == WATER_BOX:
+        if volume <= 0.0:
+            return 0.0
+        heel = max(-MAX_WATER_HEEL_RAD, min(MAX_WATER_HEEL_RAD, heel_rad))
+        return box_lever(volume, heel, p[P_TAN_TRIM], p[P_DECK_LENGTH], p[P_BREADTH],
+                         p[P_G_G], False)
+    return wedge_lever(volume, heel_rad, p[P_BREADTH], p[P_BREADTH_CUBED], p[P_TAN_TRIM],
+                       p[P_G_G], formula, c[C_COSPHI])
+
+
+@compiled
+def water_moment(water_kg: float, heel_rad: float, p: Array, c: Codes) -> float:
+    """Return K_w (N m, positive heels to starboard) = m_w g lever."""
+    return float(water_kg * p[P_GRAVITY] * water_lever(water_kg, heel_rad, p, c))
+
+
+# ------------------------------------------------------- right-hand side (§2, §3)
+
+@compiled
+def rhs(y: Array, rudder_cmd_rad: float, throttle: float, ingress_kg_s: float, p: Array,
+        c: Codes, out: Array, loads: Array) -> None:
+    """
+    Write dy/dt into ``out`` and the ``Loads`` values into ``loads``.
+
+    Inputs: the commanded rudder angle (saturated, then followed by the rate-limited
+    servo), the throttle (fraction of the thrust at the service speed) and the ingress
+    rate.  Eqs. (6)-(14), (16); the module docstring of ``dynamics`` has the system.
+    """
+    u, v, r, phi, p_roll, psi = y[U], y[V], y[R], y[PHI], y[P], y[PSI]
+    m_w, delta = y[MW], y[DELTA]
+    speed = math.sqrt(u * u + v * v)
+    speed_nd = max(speed, MIN_SPEED_M_S)
+    beta = max(-MAX_DRIFT_RAD, min(MAX_DRIFT_RAD, math.atan2(-v, u)))
+    r_nd = r * p[P_LENGTH] / speed_nd
+    q_force = p[P_Q_FORCE] * speed_nd * speed_nd
+    q_moment = p[P_Q_MOMENT] * speed_nd * speed_nd
+    abs_beta, abs_r = abs(beta), abs(r_nd)
+    # Eq. (9): hull lifting force.
+    y_h0 = q_force * (p[P_Y_BETA] * beta + p[P_Y_R] * r_nd + p[P_Y_BB] * beta * abs_beta
+                      + p[P_Y_BR] * beta * abs_r + p[P_Y_RR] * r_nd * abs_r)
+    # Eq. (10): upright yaw moment; eq. (11): heel coupling (Hirano eq. 9).
+    nb, nr = p[P_N_BETA], p[P_N_R]
+    n_h0 = q_moment * (nb * beta + nr * r_nd + p[P_N_RR] * r_nd * abs_r
+                       + p[P_N_BBR] * beta * beta * r_nd + p[P_N_BRR] * beta * r_nd * r_nd)
+    heel_deg = math.degrees(abs(phi))
+    coupling = c[C_COUPLING]
+    if coupling == COUPLING_CAP:
+        heel_deg = min(heel_deg, p[P_HEEL_CAP_DEG])
+    ratio_b = p[P_KAPPA_BETA] * heel_deg
+    ratio_r = p[P_KAPPA_R] * heel_deg
+    if coupling != COUPLING_LINEAR:
+        ratio_r = max(ratio_r, -1.0)
+    n_h1 = q_moment * (ratio_b * nb * beta + ratio_r * nr * r_nd + p[P_N_PHI] * phi)
+    # Eq. (6): propulsion minus resistance.
+    if c[C_RESISTANCE_SPEED] == SPEED_U:
+        resistance = p[P_RESISTANCE] * u * abs(u)
+    else:
+        resistance = p[P_RESISTANCE] * speed * speed * (u / max(abs(u), MIN_SPEED_M_S))
+    x_prop = throttle * p[P_FULL_THRUST] - resistance
+    if p[P_INGRESS_DRAG] != 0.0:
+        # Momentum of the inflow: water entering at rest is accelerated to u [C].
+        x_prop -= p[P_INGRESS_DRAG] * ingress_kg_s * u
+    # Hirano §2.5: MMG rudder normal force.
+    u_r = max(u, MIN_RUDDER_INFLOW_M_S)
+    if c[C_RUDDER_INFLOW]:
+        v_r = p[P_GAMMA_R] * (v + p[P_RUDDER_L] * r)
+        alpha_r = delta + math.atan(v_r / u_r)
+        inflow2 = u_r * u_r + v_r * v_r
+    else:
+        alpha_r = delta
+        inflow2 = u_r * u_r
+    f_n = p[P_RUDDER_Q] * inflow2 * math.sin(alpha_r)
+    cos_d = math.cos(delta)
+    x_r = -p[P_RUDDER_X] * f_n * math.sin(delta)
+    y_r = -p[P_RUDDER_Y] * f_n * cos_d
+    n_r = -p[P_RUDDER_N] * f_n * cos_d
+    k_r = p[P_RUDDER_K] * f_n * cos_d
+    m, m_x, m_y, x_a = p[P_MASS], p[P_MASS_X], p[P_MASS_Y], p[P_X_A]
+    if c[C_FREEZE_TURNING]:
+        du = dv = dr = 0.0
+    else:
+        x_sum = (m + m_y) * v * r + x_prop + x_r
+        n_sum = n_h0 + n_h1 + n_r
+        if c[C_XA_TERMS]:
+            x_sum += m_y * x_a * r * r
+            n_sum -= m_y * x_a * u * r
+        du = x_sum / (m + m_x)
+        y_sum = -(m + m_x) * u * r + y_h0 + y_r
+        dv = p[P_INV_11] * y_sum + p[P_INV_12] * n_sum
+        dr = p[P_INV_12] * y_sum + p[P_INV_22] * n_sum
+    # Eqs. (12), (14): heeling moment of turning, K_turn = -Z_h Y_h.
+    z_h = force_depth(phi, p[P_OG], p[P_DRAUGHT], p[P_BREADTH], p[P_HH_OVER_DE])
+    y_turn = y_h0
+    if c[C_TURNING] == TURNING_STEADY:
+        y_turn -= m_x * u * r
+    elif c[C_TURNING] == TURNING_FULL:
+        y_turn += -m_y * dv - m_x * u * r - m_y * x_a * dr
+    k_turn = -z_h * y_turn
+    k_water = water_moment(m_w, phi, p, c)
+    k_restoring = -p[P_WEIGHT] * gz_arm(phi, p[P_GM], c[C_GZ])
+    k_damping = -p[P_ROLL_DAMPING] * p_roll
+    dp = (k_turn + k_r + k_water + k_restoring + k_damping) / p[P_ROLL_INERTIA]
+    cos_psi, sin_psi = math.cos(psi), math.sin(psi)
+    rudder_max, rate = p[P_RUDDER_MAX], p[P_RUDDER_RATE]
+    rudder_target = max(-rudder_max, min(rudder_max, rudder_cmd_rad))
+    d_delta = max(-rate, min(rate, (rudder_target - delta) / p[P_RUDDER_TAU]))
+    out[U] = du
+    out[V] = dv
+    out[R] = dr
+    out[PHI] = p_roll
+    out[P] = dp
+    out[PSI] = r
+    out[X0] = u * cos_psi - v * sin_psi + p[P_CURRENT_NORTH]
+    out[Y0] = u * sin_psi + v * cos_psi + p[P_CURRENT_EAST]
+    out[MW] = ingress_kg_s
+    out[DELTA] = d_delta
+    loads[0] = k_water
+    loads[1] = k_turn
+    loads[2] = k_restoring
+    loads[3] = k_r
+    loads[4] = k_damping
+    loads[5] = y_h0
+    loads[6] = n_h0 + n_h1
+    loads[7] = x_prop
+
+
+# ------------------------------------------------------------ integrators (§7)
+
+@compiled
+def rk4_step(y: Array, rudder_cmd_rad: float, throttle: float, ingress_kg_s: float,
+             h: float, p: Array, c: Codes, work: Array, out: Array) -> None:
+    """Write into ``out`` one classical fourth-order Runge-Kutta step of ``h`` from y."""
+    k1, k2, k3, k4, tmp, loads = (work[W_K1], work[W_K2], work[W_K3], work[W_K4],
+                                  work[W_TMP], work[W_LOADS])
+    rhs(y, rudder_cmd_rad, throttle, ingress_kg_s, p, c, k1, loads)
+    for i in range(N_STATE):
+        tmp[i] = y[i] + 0.5 * h * k1[i]
+    rhs(tmp, rudder_cmd_rad, throttle, ingress_kg_s, p, c, k2, loads)
+    for i in range(N_STATE):
+        tmp[i] = y[i] + 0.5 * h * k2[i]
+    rhs(tmp, rudder_cmd_rad, throttle, ingress_kg_s, p, c, k3, loads)
+    for i in range(N_STATE):
+        tmp[i] = y[i] + h * k3[i]
+    rhs(tmp, rudder_cmd_rad, throttle, ingress_kg_s, p, c, k4, loads)
+    sixth = h / 6.0
+    for i in range(N_STATE):
+        out[i] = y[i] + sixth * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
+
+
+@compiled
+def pade_step(y: Array, rudder_cmd_rad: float, throttle: float, ingress_kg_s: float,
+              h: float, p: Array, c: Codes, work: Array, out: Array) -> None:
+    """
+    Write into ``out`` one linearly implicit (1,1) Pade step of ``h`` from y.
+
+    y_{n+1} = y_n + h (I - (h/2) J_n)^-1 f(y_n), J_n by central differences with the
+    steps 1e-6 max(|y_j|, JACOBIAN_SCALE[j]) (Price, Twizell & Wang 1987).  The linear
+    solve is LAPACK's gesv (through scipy), as numpy's ``linalg.solve``: a hand-written
+    elimination differs in the last bits, which the capsize instability then grows to
+    about 1e-9 of a state's range by the end of a long Pade run.
+    """
+    f0, plus, minus, f_plus, f_minus, increment, loads = (
+        work[W_K1], work[W_K2], work[W_K3], work[W_K4], work[W_TMP], work[W_INCREMENT],
+        work[W_LOADS])
+    jacobian = work[W_JACOBIAN:W_JACOBIAN + N_STATE]
+    matrix = work[W_MATRIX:W_MATRIX + N_STATE]
+    rhs(y, rudder_cmd_rad, throttle, ingress_kg_s, p, c, f0, loads)
+    for j in range(N_STATE):
+        eps = 1e-6 * max(abs(y[j]), JACOBIAN_SCALE[j])
+        for i in range(N_STATE):
+            plus[i] = y[i]
+            minus[i] = y[i]
+        plus[j] += eps
+        minus[j] -= eps
+        rhs(plus, rudder_cmd_rad, throttle, ingress_kg_s, p, c, f_plus, loads)
+        rhs(minus, rudder_cmd_rad, throttle, ingress_kg_s, p, c, f_minus, loads)
+        for i in range(N_STATE):
+            jacobian[i, j] = (f_plus[i] - f_minus[i]) / (2.0 * eps)
+    for i in range(N_STATE):
+        for j in range(N_STATE):
+            matrix[i, j] = (1.0 if i == j else 0.0) - 0.5 * h * jacobian[i, j]
+        increment[i] = h * f0[i]
+    increment[:] = np.linalg.solve(matrix, increment)  # LAPACK gesv, as numpy's
+    for i in range(N_STATE):
+        out[i] = y[i] + increment[i]
+
+
+# ------------------------------------------------------------------ a run (§4, §7)
+
+@compiled
+def latch_speed(run: Array, c: Codes) -> float:
+    """Return the speed the ingress latch compares: V = hypot(u, v), or u."""
+    if c[C_LATCH_SPEED] == SPEED_U:
+        return float(run[U])
+    return math.hypot(run[U], run[V])
+
+
+@compiled
+def update_ingress(run: Array, phases: Array, n_phases: int, c: Codes) -> None:
+    """
+    Start the phases that are due and latch the running one off (once per step).
+
+    A phase starts at its start time (within TIME_TOLERANCE_S); the speed then is its
+    reference.  It stops for good once its duration has elapsed or the latch speed is
+    below its stop fraction of the reference; the ingress rate in force follows.
+    """
+    t = run[R_TIME] + TIME_TOLERANCE_S
+    index = int(run[R_PHASE])
+    while index + 1 < n_phases and phases[index + 1, PH_START] <= t:
+        index += 1
+        run[R_INGRESS_ON] = 1.0 if phases[index, PH_RATE] > 0.0 else 0.0
+        run[R_REFERENCE_SPEED] = latch_speed(run, c)
+    run[R_PHASE] = index
+    if run[R_INGRESS_ON] != 0.0:
+        duration = phases[index, PH_DURATION]
+        fraction = phases[index, PH_STOP_FRACTION]
+        expired = not math.isnan(duration) and t >= phases[index, PH_START] + duration
+        slowed = (not math.isnan(fraction)
+                  and latch_speed(run, c) < fraction * run[R_REFERENCE_SPEED])
+        if expired or slowed:
+            run[R_INGRESS_ON] = 0.0
+            run[R_INGRESS_STOP] = run[R_TIME]
+    run[R_INGRESS] = phases[index, PH_RATE] if run[R_INGRESS_ON] != 0.0 else 0.0
+
+
+@compiled
+def start_run(run: Array, initial: Array, rudder_cmd_rad: float, throttle: float,
+              phases: Array, n_phases: int, c: Codes) -> None:
+    """Set the run record to t = 0: the initial state and inputs, phases due at 0."""
+    for i in range(N_STATE):
+        run[i] = initial[i]
+    run[R_TIME] = 0.0
+    run[R_STEPS] = 0.0
+    run[R_CAPSIZED] = 0.0
+    run[R_CAPSIZE_TIME] = math.nan
+    run[R_INGRESS_STOP] = math.nan
+    run[R_RUDDER_CMD] = rudder_cmd_rad
+    run[R_THROTTLE] = throttle
+    run[R_INGRESS] = 0.0
+    run[R_PHASE] = -1.0
+    run[R_REFERENCE_SPEED] = 0.0
+    run[R_INGRESS_ON] = 0.0
+    update_ingress(run, phases, n_phases, c)
+
+
+@compiled
+def apply_command(run: Array, rudder_cmd_rad: float, throttle: float) -> None:
+    """Command the rudder and the throttle (clamped to [-1, 1]); NaN leaves one as it is."""
+    if not math.isnan(rudder_cmd_rad):
+        run[R_RUDDER_CMD] = rudder_cmd_rad
+    if not math.isnan(throttle):
+        run[R_THROTTLE] = max(-1.0, min(1.0, throttle))
+
+
+@compiled
+def finished(run: Array, case: Array) -> bool:
+    """Whether the run is over: capsized, or at its end time."""
+    return bool(run[R_CAPSIZED] != 0.0 or run[R_TIME] >= case[K_T_END] - TIME_TOLERANCE_S)
+
+
+@compiled
+def advance(run: Array, case: Array, p: Array, c: Codes, phases: Array, n_phases: int,
+            work: Array) -> bool:
+    """
+    Advance the run one step; return False once capsized (nothing done).
+
+    Update the ingress latch, integrate with the inputs in force, and stop when |phi|
+    reaches the stop angle, with the state and time interpolated to the crossing.
+    """
+    if run[R_CAPSIZED] != 0.0:
+        return False
+    update_ingress(run, phases, n_phases, c)
+    old = run[:N_STATE]
+    new = work[W_NEW]
+    dt = case[K_DT]
+    if case[K_INTEGRATOR] == RK4:
+        rk4_step(old, run[R_RUDDER_CMD], run[R_THROTTLE], run[R_INGRESS], dt, p, c, work, new)
+    else:
+        pade_step(old, run[R_RUDDER_CMD], run[R_THROTTLE], run[R_INGRESS], dt, p, c, work,
+                  new)
+    run[R_STEPS] += 1.0
+    new_time = run[R_STEPS] * dt
+    stop = case[K_STOP_HEEL]
+    if abs(new[PHI]) >= stop:
+        fraction = (stop - abs(old[PHI])) / (abs(new[PHI]) - abs(old[PHI]))
+        for i in range(N_STATE):
+            new[i] = old[i] + fraction * (new[i] - old[i])
+        new_time = run[R_TIME] + fraction * dt
+        run[R_CAPSIZED] = 1.0
+        run[R_CAPSIZE_TIME] = new_time
+    for i in range(N_STATE):
+        run[i] = new[i]
+    run[R_TIME] = new_time
+    return True
+
+
+@compiled
+def evaluate(run: Array, p: Array, c: Codes, out: Array, loads: Array) -> None:
+    """Write the derivatives and loads at the run's state with its inputs in force."""
+    rhs(run[:N_STATE], run[R_RUDDER_CMD], run[R_THROTTLE], run[R_INGRESS], p, c, out, loads)
+
+
+# ---------------------------------------------------------- whole runs (batches)
+
+@compiled
+def run_case(case: Array, p: Array, c: Codes, phases: Array, n_phases: int,
+             initial: Array, rudder_cmd_rad: float, throttle: float, commands: Array,
+             n_commands: int, every: int, time_out: Array, heel_out: Array,
+             history: Array, outcome: Array) -> int:
+    """
+    Run one case to its end as the offline runner does; return the rows of ``history``.
+
+    Commands act at their tick (after that many steps, before the next); every sample
+    (t = 0, each step) is recorded into ``time_out`` and ``heel_out``, and every
+    ``every``-th sample and the last into ``history`` (time, then the state) if
+    ``every`` > 0.  The run stops early, with status NON_FINITE, at the first sample
+    with a non-finite state (that sample is not recorded).
+    """
+    run = np.empty(N_RUN)
+    work = np.empty((WORK_ROWS, N_STATE))
+    start_run(run, initial, rudder_cmd_rad, throttle, phases, n_phases, c)
+    outcome[O_STATUS] = OK
+    outcome[O_PSI0] = run[PSI]
+    next_command = 0
+    rows = 0
+    tick = 0
+    while True:
+        while next_command < n_commands and commands[next_command, CM_TICK] == tick:
+            apply_command(run, commands[next_command, CM_RUDDER],
+                          commands[next_command, CM_THROTTLE])
+            next_command += 1
+        finite = True
+        for i in range(N_STATE):
+            if not math.isfinite(run[i]):
+                finite = False
+        if not finite:
+            outcome[O_STATUS] = NON_FINITE
+            break
+        if tick >= time_out.shape[0]:
+            outcome[O_STATUS] = OVERFLOW
+            break
+        time_out[tick] = run[R_TIME]
+        heel_out[tick] = run[PHI]
+        for i in range(N_STATE):
+            outcome[O_STATE + i] = run[i]
+        done = finished(run, case)
+        if every > 0 and (tick % every == 0 or done):
+            history[rows, 0] = run[R_TIME]
+            for i in range(N_STATE):
+                history[rows, 1 + i] = run[i]
+            rows += 1
+        tick += 1
+        if done:
+            break
+        advance(run, case, p, c, phases, n_phases, work)
+    outcome[O_SAMPLES] = tick
+    outcome[O_CAPSIZED] = run[R_CAPSIZED]
+    outcome[O_CAPSIZE_TIME] = run[R_CAPSIZE_TIME]
+    outcome[O_INGRESS_STOP] = run[R_INGRESS_STOP]
+    return rows
+
+
+@compiled
+def run_cases(cases: Array, params: Array, codes: Codes, phases: Array, n_phases: Codes,
+              initial_states: Array, initial_inputs: Array, commands: Array,
+              n_commands: Codes, every: int, times: Array, heels: Array, histories: Array,
+              rows: Codes, outcomes: Array) -> None:
+    """
+    Run cases one after the other: ``run_case`` on row i of every array.
+
+    ``initial_inputs`` holds the initial rudder command and throttle of each case.
+    """
+    for i in range(cases.shape[0]):
+        rows[i] = run_case(cases[i], params[i], codes[i], phases[i], n_phases[i],
+                           initial_states[i], initial_inputs[i, 0], initial_inputs[i, 1],
+                           commands[i], n_commands[i], every, times[i], heels[i],
+                           histories[i], outcomes[i])
+
+
+@compiled_parallel
+def run_cases_parallel(cases: Array, params: Array, codes: Codes, phases: Array,
+                       n_phases: Codes, initial_states: Array, initial_inputs: Array,
+                       commands: Array, n_commands: Codes, every: int, times: Array,
+                       heels: Array, histories: Array, rows: Codes, outcomes: Array) -> None:
+    """Run cases on all of numba's threads: ``run_cases`` with ``prange``."""
+    for i in prange(cases.shape[0]):
+        rows[i] = run_case(cases[i], params[i], codes[i], phases[i], n_phases[i],
+                           initial_states[i], initial_inputs[i, 0], initial_inputs[i, 1],
+                           commands[i], n_commands[i], every, times[i], heels[i],
+                           histories[i], outcomes[i])
