@@ -125,8 +125,8 @@ def _list(ff: FileField, raw: Any, origin: Origin, path: KeyPath) -> List[Any]:
     return raw
 
 
-def _value(ff: FileField, data: Dict[str, Any], origin: Origin, path: KeyPath,
-           base: Any) -> Any:
+def field_value(ff: FileField, data: Dict[str, Any], origin: Origin, path: KeyPath,
+                base: Any) -> Any:
     """Return the validated SI value of a field present in ``data`` under its keys."""
     spec = ff.spec
     if spec.kind == TEXTS:
@@ -184,7 +184,7 @@ def build(cls: Type[T], raw: Any, origin: Origin, path: KeyPath = (), base: Any 
         fallback = getattr(base, ff.name) if base is not None else defaults.get(ff.name,
                                                                                 ff.default)
         if any(key in data for key in ff.keys):
-            values[ff.name] = _value(ff, data, origin, path, fallback)
+            values[ff.name] = field_value(ff, data, origin, path, fallback)
         elif fallback is MISSING:
             raise origin.error(path + (ff.key,), 'missing' + _required_hint(ff))
         else:
@@ -222,7 +222,7 @@ def checked_model(config: ModelConfig, origin: Origin, prefix: KeyPath = ()) -> 
     return resolved
 
 
-def _checked_scenario(scenario: Scenario, origin: Origin) -> Scenario:
+def cross_checked_scenario(scenario: Scenario, origin: Origin) -> Scenario:
     """Check a scenario across fields; return it with the timeline in time order."""
     initial, stop = scenario.initial, scenario.stop_heel_rad
     if abs(initial.heel_rad) >= stop:
@@ -257,6 +257,22 @@ def _checked_scenario(scenario: Scenario, origin: Origin) -> Scenario:
 def scenario_from_data(data: Any, origin: Origin, model: ModelConfig,
                        default_name: Optional[str] = None) -> Scenario:
     """Validate a scenario mapping; model sections apply on top of ``model`` (unresolved)."""
+    return checked_scenario(unchecked_scenario(data, origin, model, default_name), origin)
+
+
+def checked_scenario(scenario: Scenario, origin: Origin) -> Scenario:
+    """Check a field-checked scenario: its model (derived values computed), across fields."""
+    scenario = replace(scenario, config=checked_model(scenario.config, origin, ('model',)))
+    return cross_checked_scenario(scenario, origin)
+
+
+def unchecked_scenario(data: Any, origin: Origin, model: ModelConfig,
+                       default_name: Optional[str] = None) -> Scenario:
+    """
+    Validate a scenario mapping key by key; not yet across fields (``checked_scenario``).
+
+    Its derived particulars are still None and its timeline is in file order.
+    """
     data = _mapping(data, origin, ())
     defaults: Dict[str, Any] = {'config': model}
     if 'name' not in data:
@@ -266,14 +282,12 @@ def scenario_from_data(data: Any, origin: Origin, model: ModelConfig,
                 f', and the file name {excerpt(default_name)} is not a scenario name '
                 f'({name_field.spec.pattern})' if default_name is not None else ''))
         defaults['name'] = default_name
-    scenario = build(Scenario, data, origin, (), defaults=defaults)
-    scenario = replace(scenario, config=checked_model(scenario.config, origin, ('model',)))
-    return _checked_scenario(scenario, origin)
+    return build(Scenario, data, origin, (), defaults=defaults)
 
 
 # ------------------------------------------------------------------- entry points
 
-def _model_data(model_file: Optional[Union[str, Path]]) -> ModelConfig:
+def unresolved_model(model_file: Optional[Union[str, Path]]) -> ModelConfig:
     """Read and validate a model file; return its config, derived values still None."""
     if model_file is None:
         try:
@@ -290,7 +304,7 @@ def _model_data(model_file: Optional[Union[str, Path]]) -> ModelConfig:
 
 def load_model_config(path: Optional[Union[str, Path]] = None) -> ModelConfig:
     """Load a model file (default: the packaged ``herald.yaml``), derived values computed."""
-    return resolve_derived(_model_data(path))
+    return resolve_derived(unresolved_model(path))
 
 
 def load_scenario(name_or_path: Union[str, Path], model_file: Optional[Union[str, Path]] = None,
@@ -307,7 +321,7 @@ def load_scenario(name_or_path: Union[str, Path], model_file: Optional[Union[str
         path = scenario_path(str(name_or_path))
     except FileNotFoundError as error:
         raise ConfigError(excerpt_path(name_or_path), FILE_KEY, str(error)) from None
-    model = _model_data(model_file)
+    model = unresolved_model(model_file)
     source = str(path)
     data, overridden = apply_overrides(parse_yaml(read_text(path), source), assignments)
     return scenario_from_data(data, Origin(source, data, overridden), model, path.stem)

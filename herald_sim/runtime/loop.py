@@ -39,6 +39,11 @@ RUNNING, CAPSIZED, FINISHED, ERROR = 'running', 'capsized', 'finished', 'error'
 """States of a run, as its status reports them."""
 
 
+def tick_time_ns(tick: int, rate_hz: float) -> int:
+    """Return the time of a tick from the start of a run at ``rate_hz`` ticks/s, in ns."""
+    return round(tick * NANOSECONDS / rate_hz)
+
+
 def run_state(sample: Sample, error: str = '') -> str:
     """Return the state of a run at a sample: running, capsized, finished or error."""
     if error:
@@ -116,7 +121,7 @@ class RunLoop:
     @property
     def time_ns(self) -> int:
         """Return the current tick's time from the start of the run, in ns."""
-        return round(self.tick * NANOSECONDS / self.rate_hz)
+        return tick_time_ns(self.tick, self.rate_hz)
 
     @property
     def stamp_ns(self) -> int:

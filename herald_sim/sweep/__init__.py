@@ -1,0 +1,10 @@
+"""
+Many runs at once: the batch driver (``batch.run_batch``) and ``herald-sim sweep``.
+
+``batch`` packs scenarios into the compiled kernel's arrays and runs them on every core
+(numba threads, worker processes or a Dask cluster), giving each case the figures of
+its ``summary.json``; ``spec`` reads sweep files (grid and Monte Carlo axes over any
+``--set`` key), ``runner`` runs a sweep in resumable chunks into Parquet, and
+``report`` draws its figures and writes its report.  Importing this package imports
+nothing heavy; numba, dask, pyarrow and matplotlib are imported where they are used.
+"""
