@@ -152,6 +152,7 @@ def build_parser() -> argparse.ArgumentParser:
     replay.add_argument('--timeout', type=float, default=None,
                         help='wall-clock limit of the run in s (default: scenario end + 120)')
     _add_scenario_arguments(replay)
+    _add_sweep_command(sub)
     return parser
 
 
@@ -232,8 +233,72 @@ def _command_replay(args: argparse.Namespace) -> int:
                          timeout_s=args.timeout)
 
 
+# ------------------------------------------------------------- sweep (issue 11)
+
+SWEEP_DESCRIPTION = """\
+Run a sweep file: a base scenario and grid or Monte Carlo axes over any --set key.
+Chunks of cases run on every core (worker processes), or on Dask: --dask local starts
+a LocalCluster, --dask tcp://HOST:8786 uses a running scheduler. Writes
+DIR/results.parquet (one row per case), DIR/sweep.json, figures and DIR/report.md. An
+interrupted sweep (Ctrl-C, a killed worker) keeps its finished chunks: run the same
+command again to finish it."""
+
+
+def positive_int(text: str) -> int:
+    """Parse a count >= 1."""
+    try:
+        value = int(text[:20])
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{text[:20]!r} is not an integer') from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f'{value}: expected an integer >= 1')
+    return value
+
+
+def _add_sweep_command(sub: Any) -> None:
+    sweep = sub.add_parser('sweep', formatter_class=argparse.RawDescriptionHelpFormatter,
+                           help='run a sweep: many cases on every core or a Dask cluster',
+                           description=SWEEP_DESCRIPTION)
+    sweep.add_argument('sweep_file', metavar='SWEEP.yaml',
+                       help='sweep file, or the name of a study in config/sweeps '
+                            '(helm_timing, speed_ingress, reading_uncertainty)')
+    sweep.add_argument('--out', type=Path, default=None,
+                       help='output directory (default: out/sweeps/<sweep name>)')
+    sweep.add_argument('--workers', type=positive_int, default=None,
+                       help='worker processes (default: one per core; 1 runs in this '
+                            "process); with --dask local, the LocalCluster's workers")
+    sweep.add_argument('--dask', default=None, metavar='local|ADDRESS',
+                       help="run the chunks on Dask: 'local' or a scheduler address")
+    sweep.add_argument('--chunk-size', type=positive_int, default=None,
+                       help='cases per task (default: a few tasks per worker)')
+
+
+def _command_sweep(args: argparse.Namespace) -> int:
+    spec_module = _module('herald_sim.sweep.spec', 'herald-sim sweep')
+    runner = _module('herald_sim.sweep.runner', 'herald-sim sweep')
+    _module('herald_sim.sweep.report', 'herald-sim sweep')
+    spec = spec_module.load_sweep(args.sweep_file)
+    out = args.out if args.out is not None else Path('out') / 'sweeps' / spec.name
+    from concurrent.futures.process import BrokenProcessPool
+    try:
+        outcome = runner.run_sweep(spec, out, args.workers, args.dask, args.chunk_size)
+    except KeyboardInterrupt:
+        print(f'herald-sim sweep: interrupted; the finished chunks are kept in {out}: run '
+              'the same command again to finish', file=sys.stderr)
+        return 130
+    except BrokenProcessPool:
+        print(f'herald-sim sweep: error: a worker process died; the finished chunks are kept '
+              f'in {out}: run the same command again to finish', file=sys.stderr)
+        return EXIT_FAILURE
+    counts = outcome.counts
+    print(f'{out}: {counts["cases"]} cases, {counts["capsized"]} capsized, '
+          f'{counts["survived"]} survived, {counts["error"]} errors, {counts["invalid"]} '
+          f'invalid, {outcome.wall_time_s:.1f} s; report {out / "report.md"}')
+    return EXIT_OK
+
+
 COMMANDS = {'run': _command_run, 'runs': _command_runs, 'report': _command_report,
-            'replay': _command_replay}
+            'replay': _command_replay, 'sweep': _command_sweep}
 
 
 def main(argv: Optional[List[str]] = None) -> int:

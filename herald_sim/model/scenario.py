@@ -15,6 +15,9 @@ from herald_sim.model.fields import entries, flag, quantity, section, text, text
 from herald_sim.model.particulars import ModelConfig
 from herald_sim.model.units import DEGREE_RAD, knots_to_m_s, TONNE_KG
 
+MAX_STEPS = 4_000_000
+"""Integration steps one run may take (t_end / dt): a bound that keeps every run finite
+(an hour at the smallest step of the command line, 1 ms, is 3.6 million)."""
 MAX_TIME_S = 3600.0
 """Longest scenario (and latest event) in s: keeps a run finite (issue 9)."""
 MAX_INGRESS_PHASES = 100

@@ -22,7 +22,7 @@ from herald_sim.model.dynamics import Inputs, Loads, ShipDynamics
 from herald_sim.model.integrators import INTEGRATORS
 from herald_sim.model.kernel import TIME_TOLERANCE_S
 from herald_sim.model.scenario import (
-    Command, Current, IngressPhase, InitialState, MAX_INGRESS_PHASES, MAX_TIME_S,
+    Command, Current, IngressPhase, InitialState, MAX_INGRESS_PHASES, MAX_STEPS, MAX_TIME_S,
     MAX_TIMELINE_ENTRIES, Scenario, SCENARIO_NAME_PATTERN)
 import numpy as np
 
@@ -30,10 +30,6 @@ __all__ = ['Command', 'Current', 'IngressPhase', 'InitialState', 'MAX_INGRESS_PH
            'MAX_STEPS', 'MAX_TIME_S', 'MAX_TIMELINE_ENTRIES', 'Sample', 'Scenario',
            'SCENARIO_NAME_PATTERN', 'Simulator', 'TIME_TOLERANCE_S', 'case_array',
            'phase_table']
-
-MAX_STEPS = 4_000_000
-"""Integration steps one run may take (t_end / dt): a bound that keeps every run finite
-(an hour at the smallest step of the command line, 1 ms, is 3.6 million)."""
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,334 @@
+"""
+The report of a sweep: figures of results.parquet and DIR/report.md.
+
+* Grid sweeps with two or more axes: the capsize envelope over the first two axes,
+  capsized and survived regions with contours of the time to capsize (capsized side)
+  and of the maximum heel (survived side), one panel per value of any further axis.
+* Grid sweeps with one axis: each figure against the axis.
+* Monte Carlo sweeps (random axes; one group per grid point, e.g. per base scenario):
+  the probability of capsize with its Wilson 95 % interval, histograms of the time to
+  capsize, maximum heel and final water, and the importance of each input, measured
+  as Spearman's rank correlation of the input with the capsize outcome (0/1) and with
+  the maximum heel (for a choice axis: P(capsize) per choice).
+
+Matplotlib (Agg) and pyarrow are imported with this module, only when a report is written.
+"""
+
+import math
+from pathlib import Path
+from typing import Any, Dict, List, Tuple
+
+from herald_sim.analysis.run_files import write_atomically
+from herald_sim.sweep.spec import reproduce_command, SweepSpec
+import matplotlib
+import numpy as np
+import pyarrow.parquet as pq
+
+REPORT_NAME = 'report.md'
+ENVELOPE = 'envelope.png'
+FIGURES = 'figures.png'
+MONTE_CARLO = 'monte_carlo.png'
+IMPORTANCE = 'importance.png'
+WILSON_Z = 1.959963984540054
+"""The standard normal quantile of a two-sided 95 % interval."""
+MAX_PANELS = 6
+ONE_AXIS_FIGURES = (('capsized', 'capsized (1) or survived (0)'),
+                    ('time_to_capsize_s', 'time to capsize, s'),
+                    ('max_heel_deg', 'max heel, deg'), ('final.water_t', 'final water, t'),
+                    ('ingress_stop_s', 'ingress stop, s'), ('final.turned_deg', 'turned, deg'))
+
+
+def wilson_interval(successes: int, trials: int, z: float = WILSON_Z) -> Tuple[float, float]:
+    """Return the Wilson score interval of a binomial proportion (95 % by default)."""
+    if trials <= 0:
+        return math.nan, math.nan
+    p = successes / trials
+    denominator = 1.0 + z * z / trials
+    centre = (p + z * z / (2.0 * trials)) / denominator
+    half = z * math.sqrt(p * (1.0 - p) / trials + z * z / (4.0 * trials * trials)) / denominator
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def _columns(path: Path) -> Dict[str, np.ndarray]:
+    table = pq.read_table(path)
+    out = {}
+    for name in table.column_names:
+        column = table.column(name)
+        if column.type in ('string', 'large_string'):
+            out[name] = np.array(column.to_pylist(), dtype=object)
+        elif str(column.type) == 'bool':
+            out[name] = np.array([np.nan if v is None else float(v)
+                                  for v in column.to_pylist()])
+        else:
+            out[name] = np.array([np.nan if v is None else v for v in column.to_pylist()],
+                                 dtype=float)
+    return out
+
+
+def _pyplot() -> Any:
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def _save(figure: Any, path: Path) -> None:
+    import io
+    buffer = io.BytesIO()
+    figure.savefig(buffer, format='png', dpi=90)
+    write_atomically(path, buffer.getvalue())
+
+
+# --------------------------------------------------------------------- grids
+
+def envelope_figure(spec: SweepSpec, data: Dict[str, np.ndarray], path: Path) -> List[str]:
+    """Draw the capsize envelope over the first two grid axes; return notes for the text."""
+    plt = _pyplot()
+    grid = spec.grid_axes
+    x_axis, y_axis = grid[0], grid[1]
+    rest = grid[2:]
+    shape = spec.grid_shape
+    capsized = data['capsized'].reshape(shape)
+    time_to = data['time_to_capsize_s'].reshape(shape)
+    max_heel = data['max_heel_deg'].reshape(shape)
+    panels = [()] if not rest else list(np.ndindex(*(len(a.values) for a in rest)))
+    if len(panels) > MAX_PANELS:
+        picks = np.linspace(0, len(panels) - 1, MAX_PANELS).round().astype(int)
+        panels = [panels[i] for i in picks]
+    columns = min(3, len(panels))
+    rows = math.ceil(len(panels) / columns)
+    figure, axes = plt.subplots(rows, columns, figsize=(4.6 * columns, 3.8 * rows),
+                                squeeze=False, constrained_layout=True)
+    x = np.array(x_axis.values, dtype=float)
+    y = np.array(y_axis.values, dtype=float)
+    notes = []
+    for k, panel in enumerate(panels):
+        ax = axes[k // columns][k % columns]
+        index = (slice(None), slice(None), *panel)
+        cap = capsized[index].T
+        ax.pcolormesh(x, y, cap, shading='nearest', cmap='coolwarm', vmin=-0.5, vmax=1.5,
+                      alpha=0.45)
+        t = np.where(cap > 0.5, time_to[index].T, np.nan)
+        h = np.where(cap < 0.5, max_heel[index].T, np.nan)
+        if len(x) > 1 and len(y) > 1:
+            if np.isfinite(t).sum() > 3:
+                lines = ax.contour(x, y, t, colors='darkred', linewidths=0.8)
+                ax.clabel(lines, fontsize=7, fmt='%.0f s')
+            if np.isfinite(h).sum() > 3:
+                lines = ax.contour(x, y, h, colors='navy', linewidths=0.8, linestyles='--')
+                ax.clabel(lines, fontsize=7, fmt='%.0f°')
+            ax.contour(x, y, cap, levels=[0.5], colors='black', linewidths=1.6)
+        title = ', '.join(f'{a.key} = {a.values[i]}' for a, i in zip(rest, panel))
+        ax.set_title(title or f'{spec.name}: capsized (red) / survived (blue)', fontsize=9)
+        ax.set_xlabel(x_axis.key, fontsize=8)
+        ax.set_ylabel(y_axis.key, fontsize=8)
+        ax.tick_params(labelsize=7)
+        notes.append(_boundary_note(x_axis.key, y_axis.key, x, y, cap, title))
+    for k in range(len(panels), rows * columns):
+        axes[k // columns][k % columns].set_visible(False)
+    figure.suptitle('Capsize envelope: solid line = boundary; red contours = time to capsize, '
+                    'blue dashed = max heel when she survives', fontsize=9)
+    _save(figure, path)
+    plt.close(figure)
+    return notes
+
+
+def _boundary_note(x_key: str, y_key: str, x: np.ndarray, y: np.ndarray, cap: np.ndarray,
+                   title: str) -> str:
+    """Describe where the outcome changes along the first axis, for each second-axis value."""
+    lines = []
+    for j, y_value in enumerate(y):
+        row = cap[j]
+        changes = [f'{x[i]:g}–{x[i + 1]:g}' for i in range(len(x) - 1)
+                   if np.isfinite(row[i]) and np.isfinite(row[i + 1]) and row[i] != row[i + 1]]
+        state = ('capsizes throughout' if np.nanmin(row) > 0.5 else
+                 'survives throughout' if np.nanmax(row) < 0.5 else
+                 f'outcome changes at {x_key} in ' + ', '.join(changes))
+        lines.append(f'| {y_value:g} | {state} |')
+    head = f'\n{title}\n\n' if title else '\n'
+    return (head + f'| {y_key} | along {x_key} |\n|---|---|\n' + '\n'.join(lines))
+
+
+def one_axis_figure(spec: SweepSpec, data: Dict[str, np.ndarray], path: Path) -> None:
+    """Draw each figure against the one grid axis."""
+    plt = _pyplot()
+    axis = spec.grid_axes[0]
+    numeric = axis.kind == 'number'
+    x = np.array(axis.values, dtype=float) if numeric else np.arange(len(axis.values))
+    figure, axes = plt.subplots(2, 3, figsize=(11, 5.6), constrained_layout=True)
+    for ax, (column, label) in zip(axes.flat, ONE_AXIS_FIGURES):
+        ax.plot(x, data[column], marker='.' if len(x) < 60 else None, lw=1.2)
+        ax.set_title(label, fontsize=9)
+        ax.set_xlabel(axis.key, fontsize=8)
+        ax.tick_params(labelsize=7)
+        if not numeric:
+            ax.set_xticks(x, [str(v) for v in axis.values], rotation=30)
+    figure.suptitle(f'{spec.name}: figures against {axis.key}', fontsize=10)
+    _save(figure, path)
+    plt.close(figure)
+
+
+# --------------------------------------------------------------- Monte Carlo
+
+def groups(spec: SweepSpec, data: Dict[str, np.ndarray]) -> List[Tuple[str, np.ndarray]]:
+    """Return (label, row mask) of each grid point of a Monte Carlo sweep."""
+    grid = spec.grid_axes
+    n = len(data['case'])
+    if not grid:
+        return [('all cases', np.ones(n, dtype=bool))]
+    point = data['case'].astype(np.int64) // spec.samples
+    out = []
+    for index in np.ndindex(*spec.grid_shape):
+        flat = int(np.ravel_multi_index(index, spec.grid_shape))
+        label = ', '.join(f'{a.key} = {a.values[i]}' for a, i in zip(grid, index))
+        out.append((label, point == flat))
+    return out
+
+
+def spearman(a: np.ndarray, b: np.ndarray) -> float:
+    """Return Spearman's rank correlation of two samples (NaN if either is constant)."""
+    from scipy.stats import spearmanr
+    keep = np.isfinite(a) & np.isfinite(b)
+    if keep.sum() < 3 or np.ptp(a[keep]) == 0 or np.ptp(b[keep]) == 0:
+        return math.nan
+    return float(spearmanr(a[keep], b[keep]).statistic)
+
+
+def monte_carlo(spec: SweepSpec, data: Dict[str, np.ndarray], directory: Path) -> List[str]:
+    """Draw the Monte Carlo figures; return the report's lines."""
+    plt = _pyplot()
+    lines = []
+    parts = groups(spec, data)
+    figure, axes = plt.subplots(1, 3, figsize=(12, 3.6), constrained_layout=True)
+    for (label, mask), color in zip(parts, plt.rcParams['axes.prop_cycle'].by_key()['color']):
+        capsized = data['capsized'][mask]
+        valid = np.isfinite(capsized)
+        k, n = int(np.nansum(capsized)), int(valid.sum())
+        low, high = wilson_interval(k, n)
+        lines.append(f'| {label} | {n} | {k} | {k / n if n else math.nan:.3f} | '
+                     f'{low:.3f}–{high:.3f} | {_quantiles(data["time_to_capsize_s"][mask])} |')
+        for ax, column, title in zip(axes, ('time_to_capsize_s', 'max_heel_deg',
+                                            'final.water_t'),
+                                     ('time to capsize, s (capsized cases)', 'max heel, deg',
+                                      'final water, t')):
+            values = data[column][mask]
+            values = values[np.isfinite(values)]
+            if len(values):
+                ax.hist(values, bins=40, histtype='step', color=color,
+                        label=f'{label}: P = {k / n:.2f}' if n else label)
+            ax.set_title(title, fontsize=9)
+            ax.tick_params(labelsize=7)
+    axes[0].legend(fontsize=7)
+    figure.suptitle(f'{spec.name}: Monte Carlo, {spec.samples} draws per group', fontsize=10)
+    _save(figure, directory / MONTE_CARLO)
+    plt.close(figure)
+    return lines
+
+
+def importance(spec: SweepSpec, data: Dict[str, np.ndarray], directory: Path) -> List[str]:
+    """Rank the random inputs by Spearman's rho with capsize and max heel; draw it."""
+    plt = _pyplot()
+    rows = []
+    numeric = [axis for axis in spec.random_axes if axis.kind == 'number']
+    parts = groups(spec, data)
+    figure, axes = plt.subplots(1, len(parts), figsize=(4.4 * len(parts), 0.5 + 0.45 * max(
+        1, len(numeric))), squeeze=False, constrained_layout=True)
+    for (label, mask), ax in zip(parts, axes[0]):
+        capsized = data['capsized'][mask]
+        heel = data['max_heel_deg'][mask]
+        rho_capsize = [spearman(data[a.key][mask], capsized) for a in numeric]
+        rho_heel = [spearman(data[a.key][mask], heel) for a in numeric]
+        for axis, rc, rh in zip(numeric, rho_capsize, rho_heel):
+            rows.append(f'| {label} | {axis.key} | {rc:+.2f} | {rh:+.2f} |')
+        for axis in spec.random_axes:
+            if axis.kind == 'number':
+                continue
+            for value in axis.values:
+                chosen = mask & (data[axis.key] == value)
+                k, n = int(np.nansum(data['capsized'][chosen])), int(chosen.sum())
+                low, high = wilson_interval(k, n)
+                rows.append(f'| {label} | {axis.key} = {value} | P(capsize) '
+                            f'{k / n if n else math.nan:.2f} ({low:.2f}–{high:.2f}) | |')
+        position = np.arange(len(numeric))
+        ax.barh(position - 0.2, np.nan_to_num(rho_capsize), height=0.4, label='capsize (0/1)')
+        ax.barh(position + 0.2, np.nan_to_num(rho_heel), height=0.4, label='max heel')
+        ax.set_yticks(position, [a.key for a in numeric], fontsize=7)
+        ax.set_xlim(-1, 1)
+        ax.axvline(0.0, color='grey', lw=0.6)
+        ax.set_title(f'{label}: Spearman rho', fontsize=9)
+        ax.tick_params(labelsize=7)
+    axes[0][0].legend(fontsize=7)
+    _save(figure, directory / IMPORTANCE)
+    plt.close(figure)
+    return rows
+
+
+def _quantiles(values: np.ndarray) -> str:
+    values = values[np.isfinite(values)]
+    if not len(values):
+        return '–'
+    q = np.percentile(values, [5, 50, 95])
+    return f'{q[0]:.1f} / {q[1]:.1f} / {q[2]:.1f}'
+
+
+# -------------------------------------------------------------------- report
+
+def _axes_table(spec: SweepSpec) -> List[str]:
+    lines = ['| axis | kind | values or distribution | reason |', '|---|---|---|---|']
+    for axis in spec.axes:
+        if axis.is_grid:
+            values = list(axis.values)
+            text = (', '.join(str(v) for v in values) if len(values) <= 8 else
+                    f'{len(values)} values, {values[0]} … {values[-1]}')
+        elif axis.distribution == 'choice':
+            text = ', '.join(f'{v} ({w:.2f})' for v, w in zip(axis.values, axis.weights))
+            text = f'choice: {text}'
+        else:
+            text = f'{axis.distribution}{list(axis.parameters)}'
+            if axis.truncate:
+                text += f', truncated to {list(axis.truncate)}'
+        lines.append(f'| `{axis.key}` | {"grid" if axis.is_grid else "random"} | {text} | '
+                     f'{axis.reason} |')
+    return lines
+
+
+def write_report(directory: Path, spec: SweepSpec, info: Dict[str, Any]) -> Path:
+    """Draw the sweep's figures and write DIR/report.md; return its path."""
+    from herald_sim.sweep.runner import RESULTS_NAME
+    data = _columns(directory / RESULTS_NAME)
+    counts = info['counts']
+    backend = info.get('backend') or {}
+    lines = [f'# Sweep `{spec.name}`', '', spec.description.strip(), '',
+             f'- base: {", ".join(spec.bases)}; fixed overrides: '
+             f'{", ".join(spec.fixed) or "none"}; dt = {spec.dt_s:g} s, {spec.integrator}',
+             f'- {counts["cases"]} cases: {counts["capsized"]} capsized, {counts["survived"]} '
+             f'survived, {counts["error"]} errors, {counts["invalid"]} invalid',
+             f'- wall time {info.get("wall_time_s")} s on {backend.get("kind")} '
+             f'({backend.get("workers", "?")} workers)',
+             f'- results: `{RESULTS_NAME}` (one row per case), `sweep.json` (resolved spec, '
+             'versions)', '', *_axes_table(spec), '']
+    first = {axis.key: data[axis.key][0] for axis in spec.axes}
+    first = {k: (float(v) if isinstance(v, (float, np.floating)) else v)
+             for k, v in first.items()}
+    lines += ['Any row is rerun with its inputs, e.g. case 0:', '',
+              f'    {reproduce_command(spec, first)}', '']
+    if spec.random_axes:
+        lines += ['## Probability of capsize', '',
+                  '| group | cases | capsized | P(capsize) | Wilson 95 % | time to capsize '
+                  '5/50/95 %, s |', '|---|---|---|---|---|---|',
+                  *monte_carlo(spec, data, directory), '', f'![Monte Carlo]({MONTE_CARLO})', '',
+                  '## Which inputs matter', '',
+                  "Spearman's rank correlation of each random input with the capsize outcome "
+                  '(1 capsized, 0 survived) and with the maximum heel, per group; for a choice '
+                  'axis, P(capsize) per choice with its Wilson 95 % interval.', '',
+                  '| group | input | rho with capsize | rho with max heel |', '|---|---|---|---|',
+                  *importance(spec, data, directory), '', f'![importance]({IMPORTANCE})', '']
+    elif len(spec.grid_axes) >= 2:
+        notes = envelope_figure(spec, data, directory / ENVELOPE)
+        lines += ['## Capsize envelope', '', f'![envelope]({ENVELOPE})', '', *notes, '']
+    else:
+        one_axis_figure(spec, data, directory / FIGURES)
+        lines += [f'## Figures against `{spec.grid_axes[0].key}`', '',
+                  f'![figures]({FIGURES})', '']
+    path = directory / REPORT_NAME
+    write_atomically(path, ('\n'.join(lines) + '\n').encode())
+    return path
