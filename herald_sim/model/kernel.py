@@ -413,17 +413,20 @@ def rhs(y: Array, rudder_cmd_rad: float, throttle: float, ingress_kg_s: float, p
         # Momentum of the inflow: water entering at rest is accelerated to u [C].
         x_prop -= p[P_INGRESS_DRAG] * ingress_kg_s * u
     # Hirano §2.5: MMG rudder normal force.
+    if delta == 0.0:  # midships (every paper run): sin and cos of +-0 are exact
+        sin_d, cos_d = delta, 1.0
+    else:
+        sin_d, cos_d = math.sin(delta), math.cos(delta)
     u_r = max(u, MIN_RUDDER_INFLOW_M_S)
     if c[C_RUDDER_INFLOW]:
         v_r = p[P_GAMMA_R] * (v + p[P_RUDDER_L] * r)
-        alpha_r = delta + math.atan(v_r / u_r)
+        sin_alpha = math.sin(delta + math.atan(v_r / u_r))
         inflow2 = u_r * u_r + v_r * v_r
     else:
-        alpha_r = delta
+        sin_alpha = sin_d  # alpha_R = delta
         inflow2 = u_r * u_r
-    f_n = p[P_RUDDER_Q] * inflow2 * math.sin(alpha_r)
-    cos_d = math.cos(delta)
-    x_r = -p[P_RUDDER_X] * f_n * math.sin(delta)
+    f_n = p[P_RUDDER_Q] * inflow2 * sin_alpha
+    x_r = -p[P_RUDDER_X] * f_n * sin_d
     y_r = -p[P_RUDDER_Y] * f_n * cos_d
     n_r = -p[P_RUDDER_N] * f_n * cos_d
     k_r = p[P_RUDDER_K] * f_n * cos_d
