@@ -27,6 +27,12 @@
   <!-- The bag writer/readers rosbags, mcap and mcap-ros2-support have no
        rosdep key that we could verify; they are installed from PyPI with the
        exact versions in requirements.txt (scripts/setup.sh). -->
+  <!-- Issue 11 (H-KERNEL): the compiled model kernel (numba) and the sweep's progress
+       bar (tqdm). dask, distributed (the sweep's Dask backend) and pyarrow (its Parquet
+       output) have no rosdep key (rosdistro rosdep/python.yaml, August 2026): they are
+       installed from PyPI with the exact versions in requirements.txt. -->
+  <exec_depend>python3-numba</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>

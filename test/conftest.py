@@ -4,11 +4,13 @@ Shared fixtures: private ROS domains, node processes, a probe node, and cached r
 pytest finds them here by name; no test imports them.
 """
 
+import fcntl
 import random
 import time
 from typing import Callable, Iterator
 
 from herald_sim.bags.replay import NodeProcesses, ros_environment
+from herald_sim.sweep.batch import warm_up
 import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
@@ -72,3 +74,17 @@ def probe(domain_id: int) -> Iterator[Probe]:
         yield node
     finally:
         node.close()
+
+
+@pytest.fixture(scope='session', autouse=True)
+def compiled_kernel(tmp_path_factory) -> None:
+    """
+    Compile the model kernel once for the whole test run, before the first test.
+
+    numba caches it beside the package: the first worker process compiles while the
+    others wait on a lock, then load the cache (issue 11).
+    """
+    lock = tmp_path_factory.getbasetemp().parent / 'herald_kernel.lock'
+    with open(lock, 'w') as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        warm_up()

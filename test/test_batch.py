@@ -125,10 +125,10 @@ def random_case(rng):
     if name != 'run01':
         overrides.append(f'initial.speed_kn={rng.uniform(14.0, 22.0)!r}')
         overrides.append(f'initial.drift_deg={rng.uniform(-6.0, 6.0)!r}')
-    if name == 'accident1987':
-        overrides.append(f'timeline.3.time_s={rng.uniform(60.0, 200.0)!r}')
+    if name == 'accident1987':  # to 200 s (from 300 s): most capsize by 170 s
+        overrides.append(f'timeline.3.time_s={rng.uniform(60.0, 190.0)!r}')
         overrides.append(f'ingress.1.rate_t_s={rng.uniform(3.0, 10.0)!r}')
-        overrides.append('initial.speed_kn=2.0')
+        overrides += ['initial.speed_kn=2.0', 't_end_s=200']
     else:
         overrides.append(f'ingress.0.rate_t_s={rng.uniform(2.0, 12.0)!r}')
         overrides.append(f'initial.water_t={rng.uniform(0.0, 300.0)!r}')

@@ -21,7 +21,7 @@ through ``runtime.offline.run``, whose rule for errors (the run loop's) it then 
 """
 
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 import math
 import multiprocessing
 import os
@@ -309,6 +309,34 @@ def as_case(case: Union[Case, str, Tuple[str, Sequence[str]]]) -> Case:
         return Case(case)
     name, overrides = case
     return Case(name, tuple(overrides))
+
+
+def warm_up(threads: bool = True) -> None:
+    """
+    Compile every entry point of the kernel, or load it from numba's cache.
+
+    A short Run 2 through ``Simulator`` with each integrator, the Python-facing model
+    functions (GZ, Z_h, the wedge and box water, the box body), the heel pause, and a
+    batch on one thread and (``threads``) on all of numba's threads.
+    """
+    from herald_sim.config import load_scenario
+    from herald_sim.model import box_deck
+    from herald_sim.model.deck_water import DeckWater, wedge_lever_m
+    from herald_sim.model.hydrostatics import gz_m, lateral_force_depth_m
+    from herald_sim.model.integrators import INTEGRATORS
+    scenario = replace(load_scenario('run02', None, ['options.water_formula=box']),
+                       t_end_s=0.2)
+    for integrator in INTEGRATORS:
+        offline.run(scenario, 0.05, integrator)
+    DeckWater.from_config(scenario.config).moment_n_m(2e5, 0.1)
+    wedge_lever_m(200.0, 0.1, 22.7, 0.006, -1.11)
+    gz_m(0.1, 1.7, 'smooth')
+    lateral_force_depth_m(0.1, 4.03, 5.7, 22.7, 0.81)
+    box_deck.water_body(200.0, 0.1)
+    box_deck.heeling_lever_m(200.0, 0.1, include_trim_in_rotation=True)
+    run_scenarios([scenario], Settings(history_every=2))
+    if threads:
+        run_scenarios([scenario], Settings(), threads=0)
 
 
 def run_batch(cases: Sequence[Union[Case, str, Tuple[str, Sequence[str]]]],
