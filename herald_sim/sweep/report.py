@@ -96,7 +96,7 @@ def envelope_figure(spec: SweepSpec, data: Dict[str, np.ndarray], path: Path) ->
         panels = [panels[i] for i in picks]
     columns = min(3, len(panels))
     rows = math.ceil(len(panels) / columns)
-    figure, axes = plt.subplots(rows, columns, figsize=(4.6 * columns, 3.8 * rows),
+    figure, axes = plt.subplots(rows, columns, figsize=(max(6.4, 4.6 * columns), 3.9 * rows),
                                 squeeze=False, constrained_layout=True)
     x = np.array(x_axis.values, dtype=float)
     y = np.array(y_axis.values, dtype=float)
@@ -125,8 +125,9 @@ def envelope_figure(spec: SweepSpec, data: Dict[str, np.ndarray], path: Path) ->
         notes.append(_boundary_note(x_axis.key, y_axis.key, x, y, cap, title))
     for k in range(len(panels), rows * columns):
         axes[k // columns][k % columns].set_visible(False)
-    figure.suptitle('Capsize envelope: solid line = boundary; red contours = time to capsize, '
-                    'blue dashed = max heel when she survives', fontsize=9)
+    figure.suptitle('Capsize envelope: red capsized, blue survived, black line the boundary;\n'
+                    'red contours: time to capsize; blue dashed: max heel when she survives',
+                    fontsize=9)
     _save(figure, path)
     plt.close(figure)
     return notes

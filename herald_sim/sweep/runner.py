@@ -23,6 +23,7 @@ from concurrent.futures import as_completed, Future, ProcessPoolExecutor
 from dataclasses import dataclass
 from importlib import metadata
 import json
+import logging
 import math
 import multiprocessing
 import os
@@ -298,7 +299,8 @@ class DaskBackend:
         self._cluster = None
         if address == 'local':
             self._cluster = LocalCluster(n_workers=workers, threads_per_worker=1,
-                                         processes=True, dashboard_address=None)
+                                         processes=True, dashboard_address=None,
+                                         silence_logs=logging.ERROR)
             self.client = Client(self._cluster)
         else:
             try:

@@ -1,0 +1,301 @@
+#!/usr/bin/env python3
+"""
+Benchmark the compiled model kernel, the batch driver and ``herald-sim sweep``.
+
+    python scripts/bench_sweep.py [--cases 100000] [--quick]
+
+Prints one JSON object: each figure with its target (issue 11) and whether it is met.
+Ratios are measured in one run, on the same machine state, best of several repeats
+(the 2-core machines are shared: absolute figures are noisy, ratios less so).
+
+1. single-trajectory RK4 steps/s: Run 2 run to its end by the compiled kernel on one
+   thread (``kernel.run_cases``, one case), default options and ``water_formula=box``;
+   also ``Simulator.step`` called from Python, for comparison (no target).
+2. Run 2 compiled against the same source run as plain Python (NUMBA_DISABLE_JIT=1, in
+   a subprocess).
+3. Run 2 to 38 s: the compiled RK4 run against ``scipy.integrate.solve_ivp`` (RK45,
+   rtol 1e-8) on the same compiled right-hand side, with the ingress stopped at the
+   same time (the kernel's latch time); the heel at 38 s of both.
+4. Batch: 10,000 Run 2 variants on all cores (numba threads), scenario-steps/s.
+5. A Run 2 sweep of ``--cases`` cases (speed x ingress rate), end to end through
+   ``herald-sim sweep`` in a subprocess, Parquet included (default backend).
+6. Dask: the same kind of sweep (20,000 cases) on a LocalCluster of 2 workers against 1
+   (one thread each), timed from the first task to the last result (cluster start-up
+   and the workers' first kernel load excluded).
+7. The kernel's first-call compile time (an empty cache), and the start-up with a warm
+   cache: a new interpreter to the end of one Run 2 through ``herald-sim``'s runner.
+"""
+
+import argparse
+from dataclasses import replace
+import json
+import math
+import os
+from pathlib import Path
+import subprocess
+import sys
+import tempfile
+import time
+
+from herald_sim.config import load_scenario
+from herald_sim.config.variants import ScenarioVariants
+from herald_sim.model import kernel
+from herald_sim.model.simulation import Simulator
+from herald_sim.sweep import batch
+from herald_sim.sweep.runner import DaskBackend, plan_of
+from herald_sim.sweep.spec import load_sweep
+import numpy as np
+from scipy.integrate import solve_ivp
+
+T_COMPARE_S = 38.0
+TARGETS = {
+    'rk4_steps_per_s': 1_000_000, 'rk4_steps_per_s_box': 1_000_000,
+    'compiled_vs_python': 25.0, 'speedup_vs_solve_ivp': 8.0, 'heel_38s_difference_deg': 0.05,
+    'batch_scenario_steps_per_s': 2_000_000, 'sweep_wall_s': 60.0,
+    'dask_2_vs_1_workers': 1.8, 'warm_start_s': 2.0,
+}
+ABOVE = {'heel_38s_difference_deg', 'sweep_wall_s', 'warm_start_s'}
+"""Figures whose target is an upper bound (the others are lower bounds)."""
+
+
+def best_of(repeats, func):
+    """Return the smallest wall time of ``repeats`` calls and the last result."""
+    best, result = math.inf, None
+    for _ in range(repeats):
+        start = time.perf_counter()
+        result = func()
+        best = min(best, time.perf_counter() - start)
+    return best, result
+
+
+def packed_run02(overrides=(), n=1, t_end_s=None):
+    """Return Run 2 (n copies) packed for the kernel."""
+    scenario = load_scenario('run02', None, list(overrides))
+    if t_end_s is not None:
+        scenario = replace(scenario, t_end_s=t_end_s)
+    return batch.pack([scenario] * n, batch.Settings())
+
+
+def steps_of(packed):
+    """Return the integration steps the packed cases took."""
+    return int(packed.outcomes[:, kernel.O_SAMPLES].sum()) - len(packed.scenarios)
+
+
+def single_trajectory(overrides, repeats):
+    """Return RK4 steps/s of Run 2 on one thread and its wall time per run."""
+    packed = packed_run02(overrides)
+    batch.run_packed(packed)
+    elapsed, _ = best_of(repeats, lambda: batch.run_packed(packed))
+    return steps_of(packed) / elapsed, elapsed
+
+
+def simulator_steps_per_s():
+    """Return Simulator.step calls per second from a Python loop (Run 2)."""
+    def loop():
+        sim = Simulator(load_scenario('run02'))
+        while not sim.finished():
+            sim.step()
+        return sim.steps
+    elapsed, steps = best_of(5, loop)
+    return steps / elapsed
+
+
+PURE = """\
+import time
+from herald_sim.sweep import batch
+from herald_sim.config import load_scenario
+packed = batch.pack([load_scenario('run02')], batch.Settings())
+best = 1e9
+for _ in range(3):
+    start = time.perf_counter()
+    batch.run_packed(packed)
+    best = min(best, time.perf_counter() - start)
+print(best)
+"""
+
+
+def pure_python_run02_s():
+    """Return the wall time of Run 2 through the kernel's source run as plain Python."""
+    env = dict(os.environ, NUMBA_DISABLE_JIT='1')
+    out = subprocess.run([sys.executable, '-c', PURE], env=env, capture_output=True,
+                         text=True, check=True)
+    return float(out.stdout.split()[-1])
+
+
+def solve_ivp_comparison(repeats):
+    """Return (our wall, solve_ivp wall, our heel, its heel) for Run 2 to 38 s."""
+    packed = packed_run02(t_end_s=T_COMPARE_S)
+    ours, _ = best_of(repeats, lambda: batch.run_packed(packed))
+    heel_ours = float(packed.outcomes[0, kernel.O_STATE + kernel.PHI])
+    switch_s = float(packed.outcomes[0, kernel.O_INGRESS_STOP])
+    scenario = packed.scenarios[0]
+    sim = Simulator(scenario)
+    params, codes = sim.dynamics.params, sim.dynamics.codes
+    inputs = sim.inputs
+    out, loads = np.empty(kernel.N_STATE), np.empty(kernel.N_LOADS)
+
+    def rhs(ingress):
+        def f(t, y):
+            kernel.rhs(y, inputs.rudder_cmd_rad, inputs.throttle, ingress, params, codes, out,
+                       loads)
+            return out.copy()
+        return f
+
+    def reference():
+        first = solve_ivp(rhs(inputs.ingress_kg_s), (0.0, switch_s), np.array(sim.state),
+                          method='RK45', rtol=1e-8, atol=1e-10)
+        second = solve_ivp(rhs(0.0), (switch_s, T_COMPARE_S), first.y[:, -1], method='RK45',
+                           rtol=1e-8, atol=1e-10)
+        return float(second.y[kernel.PHI, -1])
+
+    theirs, heel_theirs = best_of(max(1, repeats // 3), reference)
+    return ours, theirs, heel_ours, heel_theirs
+
+
+def batch_throughput(n):
+    """Return scenario-steps/s of n Run 2 variants on all numba threads, and serially."""
+    base = ScenarioVariants('run02')
+    speeds = np.linspace(16.0, 20.0, n)
+    scenarios = [base.variant_of([f'initial.speed_kn={float(s)!r}']) for s in speeds]
+    packed = batch.pack(scenarios, batch.Settings())
+    batch.run_packed(packed, threads=0)
+    parallel, _ = best_of(3, lambda: batch.run_packed(packed, threads=0))
+    serial, _ = best_of(2, lambda: batch.run_packed(packed))
+    steps = steps_of(packed)
+    return steps / parallel, steps / serial
+
+
+def sweep_file(directory, cases):
+    """Write a Run 2 sweep of about ``cases`` cases; return its path and case count."""
+    rates = 100 if cases >= 1000 else 10
+    speeds = max(1, round(cases / rates))
+    path = Path(directory) / 'bench_sweep.yaml'
+    path.write_text(f"""\
+description: benchmark sweep, Run 2 family
+base: run02
+axes:
+  initial.speed_kn: {{linspace: [16.0, 20.0, {speeds}]}}
+  ingress.0.rate_t_s: {{linspace: [6.0, 10.0, {rates}]}}
+""")
+    return path, speeds * rates
+
+
+def end_to_end_sweep(cases):
+    """Return (wall s, cases, steps/s) of herald-sim sweep in a subprocess."""
+    with tempfile.TemporaryDirectory(prefix='bench_sweep_') as work:
+        path, count = sweep_file(work, cases)
+        out = Path(work) / 'out'
+        start = time.perf_counter()
+        subprocess.run([sys.executable, '-m', 'herald_sim', 'sweep', str(path), '--out',
+                        str(out)], check=True, capture_output=True, text=True)
+        wall = time.perf_counter() - start
+        info = json.loads((out / 'sweep.json').read_text())
+        assert info['counts']['cases'] == count
+    return wall, count, info['backend']
+
+
+def dask_ratio(cases):
+    """Return (1-worker wall, 2-worker wall) of a sweep's chunks on a LocalCluster."""
+    with tempfile.TemporaryDirectory(prefix='bench_dask_') as work:
+        path, count = sweep_file(work, cases)
+        plan = plan_of(load_sweep(path))
+        ranges = list(batch.chunks(count, 500))
+        walls = {}
+        for workers in (1, 2):
+            backend = DaskBackend('local', workers)
+            try:
+                backend.client.run(batch.warm_up, False)  # each worker loads the kernel
+                start = time.perf_counter()
+                backend.run(plan, ranges, lambda *_: None)
+                walls[workers] = time.perf_counter() - start
+            finally:
+                backend.close()
+    return walls[1], walls[2], count
+
+
+WARM = """\
+from herald_sim.config import load_scenario
+from herald_sim.runtime.offline import run
+run(load_scenario('run02'))
+"""
+
+
+def compile_and_start_up():
+    """Return (cold compile of every entry point s, warm start-up to one Run 2 s)."""
+    with tempfile.TemporaryDirectory(prefix='bench_numba_cache_') as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        code = ('import time; start = time.perf_counter()\n'
+                'from herald_sim.sweep.batch import warm_up; warm_up()\n'
+                'print(time.perf_counter() - start)')
+        out = subprocess.run([sys.executable, '-c', code], env=env, capture_output=True,
+                             text=True, check=True)
+        cold = float(out.stdout.split()[-1])
+
+        def warm():
+            subprocess.run([sys.executable, '-c', WARM], env=env, check=True)
+        warm_start, _ = best_of(3, warm)
+    return cold, warm_start
+
+
+def figure(name, value, digits=3):
+    """Return a figure with its target and whether it is met."""
+    target = TARGETS.get(name)
+    entry = {'value': round(value, digits)}
+    if target is not None:
+        entry['target'] = ('<= ' if name in ABOVE else '>= ') + f'{target:g}'
+        entry['met'] = bool(value <= target if name in ABOVE else value >= target)
+    return entry
+
+
+def main():
+    """Run the benchmarks and print the JSON object."""
+    parser = argparse.ArgumentParser(description=__doc__.strip().split('\n')[0])
+    parser.add_argument('--cases', type=int, default=100_000, help='cases of sweep 5')
+    parser.add_argument('--quick', action='store_true', help='fewer repeats and cases')
+    args = parser.parse_args()
+    repeats = 3 if args.quick else 10
+    batch.warm_up()
+    rk4, run02_s = single_trajectory((), repeats)
+    rk4_box, _ = single_trajectory(('options.water_formula=box',), repeats)
+    python_s = pure_python_run02_s()
+    ours, theirs, heel_ours, heel_theirs = solve_ivp_comparison(repeats)
+    parallel, serial = batch_throughput(2000 if args.quick else 10_000)
+    cases = 10_000 if args.quick else args.cases
+    sweep_wall, sweep_cases, backend = end_to_end_sweep(cases)
+    dask_1, dask_2, dask_cases = dask_ratio(4000 if args.quick else 20_000)
+    cold, warm = compile_and_start_up()
+    result = {
+        'rk4_steps_per_s': figure('rk4_steps_per_s', rk4, 0),
+        'rk4_steps_per_s_box': figure('rk4_steps_per_s_box', rk4_box, 0),
+        'simulator_step_calls_per_s': figure('simulator_step_calls_per_s',
+                                             simulator_steps_per_s(), 0),
+        'run02_compiled_s': figure('run02_compiled_s', run02_s, 5),
+        'run02_python_s': figure('run02_python_s', python_s, 4),
+        'compiled_vs_python': figure('compiled_vs_python', python_s / run02_s, 1),
+        'run02_to_38s_compiled_s': figure('run02_to_38s_compiled_s', ours, 5),
+        'run02_to_38s_solve_ivp_s': figure('run02_to_38s_solve_ivp_s', theirs, 4),
+        'speedup_vs_solve_ivp': figure('speedup_vs_solve_ivp', theirs / ours, 1),
+        'heel_38s_deg': figure('heel_38s_deg', -math.degrees(heel_ours), 4),
+        'heel_38s_difference_deg': figure('heel_38s_difference_deg',
+                                          abs(math.degrees(heel_ours - heel_theirs)), 4),
+        'batch_scenario_steps_per_s': figure('batch_scenario_steps_per_s', parallel, 0),
+        'batch_serial_scenario_steps_per_s': figure('batch_serial_scenario_steps_per_s',
+                                                    serial, 0),
+        'batch_parallel_speedup': figure('batch_parallel_speedup', parallel / serial, 2),
+        'sweep_cases': sweep_cases,
+        'sweep_wall_s': figure('sweep_wall_s', sweep_wall, 1),
+        'sweep_backend': backend,
+        'dask_cases': dask_cases,
+        'dask_1_worker_s': figure('dask_1_worker_s', dask_1, 2),
+        'dask_2_workers_s': figure('dask_2_workers_s', dask_2, 2),
+        'dask_2_vs_1_workers': figure('dask_2_vs_1_workers', dask_1 / dask_2, 2),
+        'first_call_compile_s': figure('first_call_compile_s', cold, 1),
+        'warm_start_s': figure('warm_start_s', warm, 2),
+        'cpu_count': os.cpu_count(),
+        'load_average_1min': round(os.getloadavg()[0], 2),
+    }
+    print(json.dumps(result))
+
+
+if __name__ == '__main__':
+    main()
