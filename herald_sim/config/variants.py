@@ -5,15 +5,17 @@ A sweep builds up to millions of scenarios that differ from one base in a few ke
 ``load_scenario`` reads and validates both files every time (about 1 ms);
 ``ScenarioVariants`` reads them once and builds each variant from the base's
 field-checked scenario: each assigned value is validated by the loader's own
-``field_value`` at its key (the same ranges, choices and error messages, naming
-``--set KEY``), put in place, and the loader's cross-field checks then run on the
-whole scenario, with the derived particulars computed anew when the model changed
-(``checked_model``, cached per distinct model).  ``variant(assignments)`` therefore
-equals ``load_scenario(base, model_file, overrides + assignments)`` (test/test_sweep).
+``field_value`` at its key (the same ranges and choices), put in place, and the
+loader's cross-field checks then run on the whole scenario, with the derived
+particulars computed anew when the model changed (``checked_model``, cached per
+distinct model).  ``variant(assignments)`` therefore equals ``load_scenario(base,
+model_file, overrides + assignments)`` (test/test_batch).
 
-A key that is not a single number, flag, choice or text (a whole section or list) takes
-the loader's general path: the overrides applied to the file data and the scenario
-validated from it, as ``load_scenario`` does.
+Whatever this fast path does not cover takes the loader's general path, the
+overrides applied to the file data and the scenario validated from it as
+``load_scenario`` does: a key that is not a single number, flag, choice or text (a
+whole section or list), a list entry that does not exist, and every bad value (so that
+the error is ``load_scenario``'s, word for word).
 """
 
 from dataclasses import replace
@@ -115,8 +117,9 @@ class ScenarioVariants:
         self._unchecked = unchecked_scenario(data, origin, self._model, self._stem)
         self.base = checked_scenario(self._unchecked, origin)
         """The base scenario: ``load_scenario(name_or_path, model_file, overrides)``."""
-        self._resolved: Dict[ModelConfig, ModelConfig] = {
-            self._unchecked.config: self.base.config}
+        self._resolved: Dict[ModelConfig, ModelConfig] = {}
+        """Resolved configurations of the distinct models met (the base's is ``base``)."""
+        self._leaves: Dict[Tuple[Union[str, int], ...], Optional[Leaf]] = {}
 
     def variant_of(self, overrides: Iterable[str]) -> Scenario:
         """Return the base with further ``KEY=VALUE`` overrides (``--set``)."""
@@ -126,22 +129,50 @@ class ScenarioVariants:
         """Return the base with further parsed assignments (``overrides.parse_overrides``)."""
         if not assignments:
             return self.base
+        try:
+            fast = self._in_place(assignments)
+        except ConfigError:  # the general path gives load_scenario's very error
+            fast = None
+        if fast is not None:
+            return fast
         data, overridden = apply_overrides(self._raw, [*self._fixed, *assignments])
         origin = Origin(self.source, data, overridden)
+        return checked_scenario(unchecked_scenario(data, origin, self._model, self._stem),
+                                origin)
+
+    def _in_place(self, assignments: Sequence[Assignment]) -> Optional[Scenario]:
+        """Return the variant built key by key, or None where the general path is needed."""
+        origin = Origin(self.source)
         scenario = self._unchecked
         for assignment in assignments:
-            leaf = leaf_of(assignment.path)
-            if leaf is None:
-                return checked_scenario(
-                    unchecked_scenario(data, origin, self._model, self._stem), origin)
+            if assignment.path not in self._leaves:
+                self._leaves[assignment.path] = leaf_of(assignment.path)
+            leaf = self._leaves[assignment.path]
+            if leaf is None or not _entries_exist(scenario, leaf.steps):
+                return None
             ff = leaf.field
             value = field_value(ff, {ff.key: assignment.value}, origin, assignment.path[:-1],
                                 None)
             scenario = _replace_at(scenario, leaf.steps, value)
-        config = self._resolved.get(scenario.config)
-        if config is None:
-            config = checked_model(scenario.config, origin, ('model',))
-            if len(self._resolved) >= MAX_CACHED_MODELS:
-                self._resolved = {self._unchecked.config: self.base.config}
-            self._resolved[scenario.config] = config
+        if scenario.config is self._unchecked.config:
+            config = self.base.config
+        else:
+            found = self._resolved.get(scenario.config)
+            if found is None:
+                found = checked_model(scenario.config, origin, ('model',))
+                if len(self._resolved) >= MAX_CACHED_MODELS:
+                    self._resolved = {}
+                self._resolved[scenario.config] = found
+            config = found
         return cross_checked_scenario(replace(scenario, config=config), origin)
+
+
+def _entries_exist(obj: Any, steps: Sequence[Step]) -> bool:
+    """Whether every list entry on the way to a key exists."""
+    for name, index in steps[:-1]:
+        obj = getattr(obj, name)
+        if index is not None:
+            if index >= len(obj):
+                return False
+            obj = obj[index]
+    return True

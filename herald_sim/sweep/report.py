@@ -22,6 +22,8 @@ from herald_sim.analysis.run_files import write_atomically
 from herald_sim.sweep.spec import reproduce_command, SweepSpec
 import matplotlib
 import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 REPORT_NAME = 'report.md'
@@ -50,18 +52,16 @@ def wilson_interval(successes: int, trials: int, z: float = WILSON_Z) -> Tuple[f
 
 
 def _columns(path: Path) -> Dict[str, np.ndarray]:
+    """Return the results as numpy columns: numbers and flags as floats, null as NaN."""
     table = pq.read_table(path)
     out = {}
     for name in table.column_names:
         column = table.column(name)
-        if column.type in ('string', 'large_string'):
-            out[name] = np.array(column.to_pylist(), dtype=object)
-        elif str(column.type) == 'bool':
-            out[name] = np.array([np.nan if v is None else float(v)
-                                  for v in column.to_pylist()])
+        if pa.types.is_string(column.type) or pa.types.is_large_string(column.type):
+            out[name] = np.asarray(column.to_numpy(zero_copy_only=False), dtype=object)
         else:
-            out[name] = np.array([np.nan if v is None else v for v in column.to_pylist()],
-                                 dtype=float)
+            as_float = pc.cast(column, pa.float64())
+            out[name] = np.asarray(pc.fill_null(as_float, math.nan).to_numpy(), dtype=float)
     return out
 
 

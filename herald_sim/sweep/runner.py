@@ -32,6 +32,7 @@ import platform
 import re
 import signal
 import sys
+import tempfile
 import time
 from typing import Any, Callable, Dict, Iterable, List, Optional, Tuple
 
@@ -53,6 +54,10 @@ STATE_NAME = 'state.json'
 CHUNK_PATTERN = re.compile(r'cases-(\d{10})-(\d{10})\.parquet')
 FINGERPRINT_KEY = b'herald_sim.sweep.fingerprint'
 STATUSES = ('capsized', 'survived', 'error', 'invalid')
+ROW_GROUP = 1 << 20
+"""Rows per Parquet row group of the results: fixed, so the file does not depend on the
+chunks it was merged from (and merging holds at most one row group in memory)."""
+COMPRESSION = 'zstd'
 CHUNK_SAMPLES = 2_000_000
 """Samples (cases x steps) a chunk may record at once: bounds a worker's memory."""
 MIN_CHUNK, MAX_CHUNK = 20, 5000
@@ -170,7 +175,7 @@ def schema(spec: SweepSpec) -> Any:
 
 def _parquet_bytes(table: Any) -> bytes:
     sink = pa.BufferOutputStream()
-    pq.write_table(table, sink, compression='zstd', row_group_size=1 << 20)
+    pq.write_table(table, sink, compression=COMPRESSION, row_group_size=ROW_GROUP)
     return bytes(sink.getvalue().to_pybytes())
 
 
@@ -470,14 +475,39 @@ def merge(directory: Path, spec: SweepSpec) -> None:
         position = stop
     if position != spec.n_cases:
         raise RuntimeError(f'cases {position} to {spec.n_cases - 1} are missing')
-    tables = [pq.read_table(chunk_path(directory, start, stop)) for start, stop in chunks]
-    table = pa.concat_tables(tables).combine_chunks().replace_schema_metadata(
-        schema(spec).metadata)
-    write_atomically(directory / RESULTS_NAME, _parquet_bytes(table))
+    _write_results(directory, spec, chunks)
     for start, stop in chunks:
         chunk_path(directory, start, stop).unlink()
     (directory / CHUNKS_DIR / STATE_NAME).unlink()
     (directory / CHUNKS_DIR).rmdir()
+
+
+def _write_results(directory: Path, spec: SweepSpec, chunks: List[Tuple[int, int]]) -> None:
+    """Stream the chunks into results.parquet, ROW_GROUP rows per group, atomically."""
+    final = directory / RESULTS_NAME
+    handle, temporary = tempfile.mkstemp(prefix=f'.{final.name}.', dir=directory)
+    os.close(handle)
+    try:
+        with pq.ParquetWriter(temporary, schema(spec), compression=COMPRESSION) as writer:
+            pending: List[Any] = []
+            rows = 0
+            for start, stop in chunks:
+                pending.append(pq.read_table(chunk_path(directory, start, stop)))
+                rows += stop - start
+                while rows >= ROW_GROUP:
+                    table = pa.concat_tables(pending)
+                    writer.write_table(table.slice(0, ROW_GROUP).combine_chunks(),
+                                       row_group_size=ROW_GROUP)
+                    pending, rows = [table.slice(ROW_GROUP)], rows - ROW_GROUP
+            if rows:
+                writer.write_table(pa.concat_tables(pending).combine_chunks(),
+                                   row_group_size=ROW_GROUP)
+        with open(temporary, 'rb') as stream:
+            os.fsync(stream.fileno())
+        os.replace(temporary, final)
+    except BaseException:
+        os.unlink(temporary)
+        raise
 
 
 def versions() -> Dict[str, str]:
@@ -493,9 +523,10 @@ def versions() -> Dict[str, str]:
 
 def _finish(spec: SweepSpec, directory: Path, started: float, backend: Dict[str, Any],
             resumed: int, chunk_size: Optional[int], report: bool) -> SweepOutcome:
-    table = pq.read_table(directory / RESULTS_NAME, columns=['status'])
-    statuses = table.column('status').to_pylist()
-    counts = {'cases': len(statuses), **{s: statuses.count(s) for s in STATUSES}}
+    status = pq.read_table(directory / RESULTS_NAME, columns=['status']).column('status')
+    found = {item['values'].as_py(): item['counts'].as_py()
+             for item in status.value_counts()}
+    counts = {'cases': len(status), **{s: int(found.get(s, 0)) for s in STATUSES}}
     wall = time.monotonic() - started
     previous: Dict[str, Any] = {}
     if (directory / SWEEP_NAME).is_file():
