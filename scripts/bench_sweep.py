@@ -9,8 +9,10 @@ Ratios are measured in one run, on the same machine state, best of several repea
 (the 2-core machines are shared: absolute figures are noisy, ratios less so).
 
 1. single-trajectory RK4 steps/s: Run 2 run to its end by the compiled kernel on one
-   thread (``kernel.run_cases``, one case), default options and ``water_formula=box``;
-   also ``Simulator.step`` called from Python, for comparison (no target).
+   thread (``kernel.run_cases``, one case), default options and ``water_formula=box``,
+   per second of wall time (the target) and of CPU time (what a busy machine leaves);
+   also ``Simulator.step`` called from Python, and the cost of a scenario from
+   ``load_scenario`` against ``config.variants`` (no targets).
 2. Run 2 compiled against the same source run as plain Python (NUMBA_DISABLE_JIT=1, in
    a subprocess).
 3. Run 2 to 38 s: the compiled RK4 run against ``scipy.integrate.solve_ivp`` (RK45,
@@ -82,11 +84,27 @@ def steps_of(packed):
 
 
 def single_trajectory(overrides, repeats):
-    """Return RK4 steps/s of Run 2 on one thread and its wall time per run."""
+    """Return RK4 steps/s of Run 2 on one thread (wall, and CPU time) and its wall time."""
     packed = packed_run02(overrides)
     batch.run_packed(packed)
     elapsed, _ = best_of(repeats, lambda: batch.run_packed(packed))
-    return steps_of(packed) / elapsed, elapsed
+    cpu = math.inf
+    for _ in range(repeats):
+        start = time.process_time()
+        batch.run_packed(packed)
+        cpu = min(cpu, time.process_time() - start)
+    return steps_of(packed) / elapsed, steps_of(packed) / cpu, elapsed
+
+
+def scenario_build_us(n=2000):
+    """Return the microseconds per scenario of load_scenario and of ScenarioVariants."""
+    speeds = [f'initial.speed_kn={16.0 + 4.0 * i / n!r}' for i in range(n)]
+    loaded, _ = best_of(1, lambda: [load_scenario('run02', None, [o]) for o in speeds[:200]])
+    base = ScenarioVariants('run02')
+    from herald_sim.config.overrides import parse_overrides
+    parsed = [parse_overrides([o]) for o in speeds]
+    built, _ = best_of(3, lambda: [base.variant(a) for a in parsed])
+    return 1e6 * loaded / 200, 1e6 * built / n
 
 
 def simulator_steps_per_s():
@@ -255,8 +273,9 @@ def main():
     args = parser.parse_args()
     repeats = 3 if args.quick else 10
     batch.warm_up()
-    rk4, run02_s = single_trajectory((), repeats)
-    rk4_box, _ = single_trajectory(('options.water_formula=box',), repeats)
+    rk4, rk4_cpu, run02_s = single_trajectory((), repeats)
+    rk4_box, rk4_box_cpu, _ = single_trajectory(('options.water_formula=box',), repeats)
+    load_us, variant_us = scenario_build_us()
     python_s = pure_python_run02_s()
     ours, theirs, heel_ours, heel_theirs = solve_ivp_comparison(repeats)
     parallel, serial = batch_throughput(2000 if args.quick else 10_000)
@@ -267,6 +286,10 @@ def main():
     result = {
         'rk4_steps_per_s': figure('rk4_steps_per_s', rk4, 0),
         'rk4_steps_per_s_box': figure('rk4_steps_per_s_box', rk4_box, 0),
+        'rk4_steps_per_cpu_s': figure('rk4_steps_per_cpu_s', rk4_cpu, 0),
+        'rk4_steps_per_cpu_s_box': figure('rk4_steps_per_cpu_s_box', rk4_box_cpu, 0),
+        'load_scenario_us': figure('load_scenario_us', load_us, 1),
+        'scenario_variant_us': figure('scenario_variant_us', variant_us, 1),
         'simulator_step_calls_per_s': figure('simulator_step_calls_per_s',
                                              simulator_steps_per_s(), 0),
         'run02_compiled_s': figure('run02_compiled_s', run02_s, 5),

@@ -227,6 +227,39 @@ def test_monte_carlo_rows_follow_their_distributions(tmp_path):
     assert "--set 'options.water_formula=\"" in command
 
 
+def test_combinations_that_fail_together_are_invalid_rows(tmp_path):
+    """An initial heel beyond a swept stop angle: status invalid, the loader's error."""
+    spec = load_sweep(write(tmp_path, """\
+base: run02
+axes:
+  initial.heel_deg: {values: [0.0, -42.0]}
+  stop_heel_deg: {values: [50.0, 40.0]}
+"""))
+    run_sweep(spec, tmp_path / 'out', workers=1, progress=False)
+    table = pq.read_table(tmp_path / 'out' / RESULTS_NAME).to_pydict()
+    assert table['status'][3] == 'invalid'
+    assert set(table['status'][:3]) <= {'capsized', 'survived'}
+    assert table['error'][3] == str(pytest.raises(
+        Exception, load_scenario, 'run02', None,
+        ['initial.heel_deg=-42.0', 'stop_heel_deg=40.0']).value)
+    assert table['capsized'][3] is None and table['max_heel_deg'][3] is None
+    assert table['error'][:3] == [None] * 3
+    info = json.loads((tmp_path / 'out' / SWEEP_NAME).read_text())
+    assert info['counts']['invalid'] == 1
+    assert info['counts']['capsized'] + info['counts']['survived'] == 3
+
+
+def test_an_unreachable_scheduler_is_a_clear_error(tmp_path, capsys, monkeypatch):
+    """--dask with an address where no scheduler listens: exit 2 within the timeout."""
+    from herald_sim.sweep import runner
+    monkeypatch.setattr(runner, 'DASK_CONNECT_TIMEOUT_S', 2.0)
+    path = write(tmp_path, SMALL)
+    assert main(['sweep', str(path), '--out', str(tmp_path / 'out'), '--dask',
+                 'tcp://127.0.0.1:9']) == 2
+    message = capsys.readouterr().err
+    assert 'cannot reach the scheduler' in message and 'Traceback' not in message
+
+
 def test_wilson_interval():
     """The Wilson score interval: its closed form at 0, n and a textbook value."""
     assert wilson_interval(0, 10)[0] == 0.0

@@ -62,6 +62,8 @@ CHUNK_SAMPLES = 2_000_000
 """Samples (cases x steps) a chunk may record at once: bounds a worker's memory."""
 MIN_CHUNK, MAX_CHUNK = 20, 5000
 CHUNKS_PER_WORKER = 4
+DASK_CONNECT_TIMEOUT_S = 30.0
+"""How long to try to reach a Dask scheduler given by its address."""
 PLAIN_PROGRESS_S = 10.0
 """Seconds between progress lines when stderr is not a terminal."""
 
@@ -309,7 +311,7 @@ class DaskBackend:
             self.client = Client(self._cluster)
         else:
             try:
-                self.client = Client(address, timeout=30)
+                self.client = Client(address, timeout=DASK_CONNECT_TIMEOUT_S)
             except (OSError, TimeoutError, ValueError) as error:
                 raise ConfigError('--dask', address, f'cannot reach the scheduler: '
                                                      f'{error}') from None
