@@ -227,6 +227,16 @@ def test_monte_carlo_rows_follow_their_distributions(tmp_path):
     assert "--set 'options.water_formula=\"" in command
 
 
+@pytest.mark.parametrize('axis', ['initial.speed_kn: {linspace: [16, 20, 5]}',
+                                  'options.water_formula: {values: [eq16, eq15, box]}'])
+def test_a_one_axis_sweep_draws_each_figure_against_it(tmp_path, axis):
+    """One grid axis (a number or a choice): figures.png and its section of the report."""
+    spec = load_sweep(write(tmp_path, f'base: run02\naxes:\n  {axis}\n'))
+    run_sweep(spec, tmp_path / 'out', workers=1, progress=False)
+    assert '## Figures against' in (tmp_path / 'out' / 'report.md').read_text()
+    assert (tmp_path / 'out' / 'figures.png').stat().st_size > 10_000
+
+
 def test_combinations_that_fail_together_are_invalid_rows(tmp_path):
     """An initial heel beyond a swept stop angle: status invalid, the loader's error."""
     spec = load_sweep(write(tmp_path, """\
