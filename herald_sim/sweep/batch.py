@@ -25,6 +25,7 @@ from dataclasses import dataclass, field, replace
 import math
 import multiprocessing
 import os
+import threading
 from typing import Any, Dict, Iterator, List, Optional, Sequence, Tuple, Union
 
 from herald_sim.analysis.series import RunSeries
@@ -195,6 +196,11 @@ def pack(scenarios: Sequence[Scenario], settings: Settings) -> Packed:
 
 # ------------------------------------------------------------------- running
 
+_PARALLEL = threading.Lock()
+"""One parallel kernel call at a time: numba's workqueue threading layer (where OpenMP
+and TBB are missing) aborts when two threads enter a parallel region at once."""
+
+
 def run_packed(packed: Packed, threads: Optional[int] = None) -> None:
     """Run the packed cases: on one thread, or on ``threads`` numba threads (0: all)."""
     if threads is None:
@@ -202,12 +208,13 @@ def run_packed(packed: Packed, threads: Optional[int] = None) -> None:
         return
     import numba
     available: int = getattr(numba.config, 'NUMBA_NUM_THREADS')
-    previous = numba.get_num_threads()
-    numba.set_num_threads(min(threads, available) if threads else available)
-    try:
-        kernel.run_cases_parallel(*packed.kernel_arguments())
-    finally:
-        numba.set_num_threads(previous)
+    with _PARALLEL:
+        previous = numba.get_num_threads()
+        numba.set_num_threads(min(threads, available) if threads else available)
+        try:
+            kernel.run_cases_parallel(*packed.kernel_arguments())
+        finally:
+            numba.set_num_threads(previous)
 
 
 def _none_if_nan(value: float) -> Optional[float]:
