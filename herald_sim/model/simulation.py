@@ -23,13 +23,13 @@ from herald_sim.model.integrators import INTEGRATORS
 from herald_sim.model.kernel import TIME_TOLERANCE_S
 from herald_sim.model.scenario import (
     Command, Current, IngressPhase, InitialState, MAX_INGRESS_PHASES, MAX_STEPS, MAX_TIME_S,
-    MAX_TIMELINE_ENTRIES, Scenario, SCENARIO_NAME_PATTERN)
+    MAX_TIMELINE_ENTRIES, Scenario, SCENARIO_NAME_PATTERN, TIME_ORIGIN_PATTERN)
 import numpy as np
 
 __all__ = ['Command', 'Current', 'IngressPhase', 'InitialState', 'MAX_INGRESS_PHASES',
            'MAX_STEPS', 'MAX_TIME_S', 'MAX_TIMELINE_ENTRIES', 'Sample', 'Scenario',
-           'SCENARIO_NAME_PATTERN', 'Simulator', 'TIME_TOLERANCE_S', 'case_array',
-           'phase_table']
+           'SCENARIO_NAME_PATTERN', 'Simulator', 'TIME_ORIGIN_PATTERN', 'TIME_TOLERANCE_S',
+           'case_array', 'phase_table']
 
 
 @dataclass(frozen=True)
