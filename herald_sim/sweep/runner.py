@@ -355,8 +355,15 @@ class Progress:
         stream = sys.stderr
         if enabled and stream is not None and stream.isatty():
             from tqdm import tqdm
-            self._bar = tqdm(total=total, initial=initial, unit='case', unit_scale=True,
-                             dynamic_ncols=True, smoothing=0.1)
+            try:  # a terminal of unknown size (0 x 0) would get no bar at all
+                size = os.get_terminal_size(stream.fileno())
+            except OSError:
+                size = os.terminal_size((0, 0))
+            known = size.columns > 0 and size.lines > 0
+            self._bar = tqdm(total=total, initial=initial, unit='case',
+                             unit_scale=total >= 10_000,
+                             dynamic_ncols=known, ncols=None if known else 80,
+                             nrows=None if known else 24, smoothing=0.1)
 
     def advance(self, cases: int) -> None:
         """Count finished cases."""
