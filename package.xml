@@ -37,6 +37,13 @@
   <!-- foxglove_bridge and herald-sim live with its foxglove option need the official Foxglove
        SDK, PyPI foxglove-sdk==0.30.3 (requirements.txt): ros/rosdistro has no rosdep key for
        it (rosdep/python.yaml, August 2026), so it is declared here and installed by pip. -->
+  <!-- The compiled model kernel (numba; its Pade step solves through scipy's LAPACK, and sweep reports rank-correlate with scipy.stats) and the sweep's
+       progress bar (tqdm). dask, distributed (the sweep's Dask backend) and pyarrow (its
+       Parquet output) have no rosdep key (rosdistro rosdep/python.yaml, August 2026):
+       they are installed from PyPI with the exact versions in requirements.txt. -->
+  <exec_depend>python3-numba</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>
