@@ -313,7 +313,8 @@ def _command_replay(args: argparse.Namespace) -> int:
 def _add_bag_parser(sub: Any) -> None:
     bag = sub.add_parser('bag', help='bag tools: recover a bag a recorder left incomplete',
                          description='Tools for the bags of the recorder and of run --bag.')
-    tools = bag.add_subparsers(dest='bag_command', required=True, metavar='TOOL')
+    tools = bag.add_subparsers(dest='bag_command', required=True, metavar='TOOL',
+                               help='the tool to run')
     recover = tools.add_parser(
         'recover', help='rebuild metadata.yaml and a finished MCAP of a killed recorder',
         description='Make a complete bag (metadata.yaml and an indexed, finished MCAP '

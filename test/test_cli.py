@@ -6,11 +6,13 @@ it leaves on disk, its exit code, and what it imported; the version comes from
 package.xml, read here independently.
 """
 
+import argparse
 import json
 import os
 from pathlib import Path
 import subprocess
 import sys
+from typing import Iterator, Tuple
 import xml.etree.ElementTree as ElementTree
 
 from herald_sim import __version__, cli
@@ -64,16 +66,26 @@ def test_version_is_package_xml_s():
     assert result.returncode == 0 and result.stdout.split() == ['herald-sim', version]
 
 
+def subcommands(parser: argparse.ArgumentParser) -> Iterator[Tuple[str, argparse.ArgumentParser]]:
+    """Yield (name, parser) of every subcommand, nested ones ('bag recover') included."""
+    for action in parser._actions:  # noqa: SLF001 (argparse)
+        if isinstance(action, argparse._SubParsersAction):  # noqa: SLF001 (argparse)
+            for name, command in action.choices.items():
+                yield name, command
+                for sub_name, sub_command in subcommands(command):
+                    yield f'{name} {sub_name}', sub_command
+
+
 def test_every_option_has_help_and_shows_its_default():
-    parser = cli.build_parser()
-    commands = parser._subparsers._group_actions[0].choices  # noqa: SLF001 (argparse)
-    assert set(commands) >= {'run', 'runs', 'report', 'replay'}
+    commands = dict(subcommands(cli.build_parser()))
+    assert set(commands) >= {'run', 'runs', 'report', 'replay', 'sweep', 'bag recover'}
     for name, command in commands.items():
         assert command.description, name
         for action in command._actions:  # noqa: SLF001 (argparse)
             assert action.help, (name, action.dest)
-        if name != 'report':
-            assert command.formatter_class is not None
+        shown = [action for action in command._actions  # noqa: SLF001 (argparse)
+                 if action.option_strings and action.default not in (None, False, '==SUPPRESS==')]
+        if shown:
             assert '%(default)' in command.format_help() or 'default:' in command.format_help()
 
 

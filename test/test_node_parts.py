@@ -1,7 +1,6 @@
 """Parts of the nodes that need no ROS graph: exit codes, delivery checks, marker frames."""
 
-from herald_sim.config import ConfigError
-from herald_sim.model.particulars import ShipParticulars
+from herald_sim.config import ConfigError, load_scenario
 from herald_sim.ros.markers import ShipMarkers
 from herald_sim.ros.node_main import EXIT_BAD_CONFIGURATION, NodeError, run_node
 from herald_sim.ros.scenario_player import ScenarioPlayer
@@ -30,6 +29,9 @@ def test_the_player_fails_when_a_command_is_not_acknowledged():
 
 
 def test_markers_use_the_configured_frames():
-    markers = ShipMarkers(ShipParticulars(), odom_frame='world', base_frame='hull')
-    frames = {(m.header.frame_id, m.frame_locked) for m in markers.array.markers}
-    assert frames == {('world', False), ('hull', True)}
+    markers = ShipMarkers(load_scenario('run02').config, odom_frame='world',
+                          base_frame='hull', footprint_frame='flat')
+    frames = {(m.ns, m.header.frame_id)
+              for m in markers.array.markers + markers.scene_array.markers}
+    assert frames == {('deck water', 'hull'), ('status', 'flat'), ('ship', 'hull'),
+                      ('sea', 'flat'), ('sea grid', 'world'), ('track', 'world')}
