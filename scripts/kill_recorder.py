@@ -91,6 +91,7 @@ def kill_once(work: Path, index: int, rtf: float, rng: random.Random, env: dict,
               watch: Watch) -> dict:
     """Run one kill (see the module docstring); return its figures."""
     bag = work / f'bag{index}'
+    watch.spin_for(0.5)  # the killed recorder's last announcements still in the queue
     watch.progress.clear()
     with NodeProcesses(env) as nodes:
         nodes.start('sim_node', {'scenario': 'run04', 'real_time_factor': rtf,
@@ -111,8 +112,12 @@ def kill_once(work: Path, index: int, rtf: float, rng: random.Random, env: dict,
                             capture_output=True, text=True, timeout=300)
     if result.returncode != 0:
         sys.exit(f'kill_recorder: recovery failed: {result.stderr}')
-    written = [stamp for wall, stamp in watch.progress if wall <= killed_at]
-    second_ago = [stamp for wall, stamp in watch.progress if wall <= killed_at - 1.0]
+    progress = watch.progress
+    restarts = [i for i in range(1, len(progress)) if progress[i][1] < progress[i - 1][1]]
+    if restarts:  # a late announcement of the previous kill's recorder came first
+        progress = progress[restarts[-1]:]
+    written = [stamp for wall, stamp in progress if wall <= killed_at]
+    second_ago = [stamp for wall, stamp in progress if wall <= killed_at - 1.0]
     guard_ns = max(written[-1] - NS, second_ago[-1] if second_ago else 0)
     expected = set(range(written[0], guard_ns + 1, TICK_NS))
     stamps = recovered_stamps(bag)

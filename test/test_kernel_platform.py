@@ -129,3 +129,42 @@ def test_a_read_only_install_caches_the_kernel_elsewhere_or_not_at_all(tmp_path)
     third, warnings = run_installed(root, home, blocked)
     assert third[0] == first[0] and third[2] == '0'
     assert warnings.count('no writable numba cache directory') == 1
+
+
+COMPILED_AFTER = '''
+import sys
+from herald_sim.config import load_scenario
+from herald_sim.model import kernel
+from herald_sim.model.jit import jit_enabled
+from herald_sim.model.simulation import compile_kernel, Simulator
+from herald_sim.runtime.offline import run
+if not jit_enabled():
+    sys.exit('numba is not active')
+def signatures():
+    return {name: len(getattr(kernel, name).signatures) for name in dir(kernel)
+            if hasattr(getattr(kernel, name), 'signatures')}
+compile_kernel(load_scenario('run02'))
+before = signatures()
+for integrator in ('rk4', 'pade'):
+    run(load_scenario('accident1987'), 0.05, integrator)
+sim = Simulator(load_scenario('run04'), 0.02)
+sim.set_rudder_command(0.3)
+sim.set_throttle(-0.5)
+sim.step()
+sim.loads()
+print(sorted(name for name, count in signatures().items() if count != before.get(name)))
+'''
+
+
+def test_compile_kernel_leaves_nothing_for_a_run_to_compile():
+    """
+    After ``compile_kernel`` a live run compiles nothing more (sim_node calls it first).
+
+    In a fresh process: the kernel's dispatchers gain no signature from whole runs with
+    both integrators, commands and loads (a first start on a new install compiles for
+    up to a minute, which must not happen mid-run).
+    """
+    result = subprocess.run([sys.executable, '-c', COMPILED_AFTER], capture_output=True,
+                            text=True, timeout=600, cwd=REPO)
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert result.stdout.split() == ['[]']

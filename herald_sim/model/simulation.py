@@ -29,7 +29,7 @@ import numpy as np
 __all__ = ['Command', 'Current', 'IngressPhase', 'InitialState', 'MAX_INGRESS_PHASES',
            'MAX_STEPS', 'MAX_TIME_S', 'MAX_TIMELINE_ENTRIES', 'Sample', 'Scenario',
            'SCENARIO_NAME_PATTERN', 'Simulator', 'TIME_ORIGIN_PATTERN', 'TIME_TOLERANCE_S',
-           'case_array', 'phase_table']
+           'case_array', 'compile_kernel', 'phase_table']
 
 
 @dataclass(frozen=True)
@@ -210,6 +210,24 @@ class Simulator:
     def finished(self) -> bool:
         """Whether the scenario is over: capsized or past its end time."""
         return bool(kernel.finished(self._run, self._case))
+
+
+def compile_kernel(scenario: Scenario) -> None:
+    """
+    Compile every kernel function a ``Simulator`` calls, with each integrator.
+
+    numba compiles a function at its first call (or loads it from its cache): on a new
+    install that takes 20 s to a minute.  A live driver calls this before it serves
+    anything, so that the compiling never stalls a running node mid-run; with a warm
+    cache it costs a few milliseconds.
+    """
+    for integrator in INTEGRATORS:
+        sim = Simulator(scenario, 0.05, integrator)
+        sim.set_rudder_command(0.0)
+        sim.set_throttle(0.0)
+        sim.step()
+        sim.sample()
+        sim.finished()
 
 
 def _finite(what: str, value: float) -> float:

@@ -188,4 +188,8 @@ def run_node(program: str, body: Callable[[StopRequest], int],
         print(f'{program}: error: {error}', file=sys.stderr)
         return EXIT_FAILURE
     finally:
+        # The work is done: a signal now (ros2 launch stopping the other nodes) must
+        # not turn the exit code into a KeyboardInterrupt's death by SIGINT.
+        for signum in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(signum, signal.SIG_IGN)
         rclpy.try_shutdown()

@@ -45,7 +45,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from herald_sim.config import load_scenario
 from herald_sim.config.errors import clip, excerpt
 from herald_sim.model.integrators import INTEGRATORS
-from herald_sim.model.simulation import Sample, Simulator
+from herald_sim.model.simulation import compile_kernel, Sample, Simulator
 from herald_sim.ros.frames import model_rudder_from_ros
 from herald_sim.ros.interface import (
     CLOCK_TOPIC, COMMAND_QOS, DIAGNOSTICS_QOS, LIVE_TF, MARKERS_TOPIC, PACING_WINDOW_TICKS,
@@ -76,8 +76,15 @@ STATE_TYPES = {'nav_msgs/msg/Odometry': Odometry, 'sensor_msgs/msg/Imu': Imu,
                'std_msgs/msg/Float64': Float64,
                'std_msgs/msg/Float64MultiArray': Float64MultiArray}
 """The rclpy classes of the state topics' types."""
-FREE_RUN_BATCH_S = 0.001
-"""Wall time of ticks run back to back between two turns of the executor."""
+FREE_RUN_BATCH_S = 0.01
+"""
+Wall time of ticks run back to back between two turns of the executor (free-running).
+
+A turn of the executor costs about as much as a tick (0.3 ms here): turning it after
+every 1 ms halved the free-running rate.  A batch also ends as soon as a recorder falls
+a pacing window behind, so commands, services and the recorder's progress are served at
+least every 10 ms.
+"""
 IDLE_SPIN_S = 0.1
 PACING_WAIT_S = 0.001
 PACING_STALL_S = 1.0
@@ -454,6 +461,7 @@ class SimNode(Node, Sink):
             self._set_paused(True)
             self.loop.report_status(paused=True)
         elif outcome == ENDED:
+            self._running_ns += time.monotonic_ns() - self._running_since_ns
             sample = self.loop.last_sample
             if self.loop.error:
                 self.get_logger().error(f'{self.loop.error}; stopped (reset or reload to '
@@ -518,7 +526,8 @@ class SimNode(Node, Sink):
     def _set_paused(self, paused: bool) -> None:
         now_ns = time.monotonic_ns()
         if paused:
-            self._running_ns += now_ns - self._running_since_ns
+            if self.running:
+                self._running_ns += now_ns - self._running_since_ns
         else:
             self._running_since_ns = now_ns
             self._rtf_reference = (self.loop.stamp_ns, now_ns)
@@ -643,7 +652,7 @@ class SimNode(Node, Sink):
     def statistics(self) -> dict:
         """Return the statistics of this run: counts, real-time factor, lateness, misses."""
         running_ns = self._running_ns
-        if not self.paused:
+        if self.running:
             running_ns += time.monotonic_ns() - self._running_since_ns
         sim_time_s = self.loop.time_ns / NANOSECONDS
         running_s = running_ns / NANOSECONDS
@@ -709,6 +718,10 @@ def spin(node: SimNode, stop: StopRequest) -> None:
 
 
 def _run(stop: StopRequest) -> int:
+    # Compile the kernel (any scenario gives the same signatures) before the node
+    # exists: on a new install that takes up to a minute, which must not pass for a
+    # dead simulator, a stalled tick or an unanswered service.
+    compile_kernel(load_scenario('run02'))
     node = SimNode()
     try:
         spin(node, stop)
