@@ -228,6 +228,7 @@ def _run_one(args: argparse.Namespace, name: str, out: Path,
              bag: Optional[Path]) -> Dict[str, Any]:
     """Run a scenario, write its files (and bag); return its summary."""
     scenario = load_scenario(name, args.model_file, args.set)
+    out.mkdir(parents=True, exist_ok=True)  # an output that cannot be made fails before the run
     if bag is not None:
         offline_bags = _module('herald_sim.bags.offline', 'writing a bag')
         try:

@@ -131,7 +131,7 @@ def test_a_read_only_install_caches_the_kernel_elsewhere_or_not_at_all(tmp_path)
     assert warnings.count('no writable numba cache directory') == 1
 
 
-COMPILED_AFTER = '''
+COMPILED_AFTER = """
 import sys
 from herald_sim.config import load_scenario
 from herald_sim.model import kernel
@@ -153,7 +153,7 @@ sim.set_throttle(-0.5)
 sim.step()
 sim.loads()
 print(sorted(name for name, count in signatures().items() if count != before.get(name)))
-'''
+"""
 
 
 def test_compile_kernel_leaves_nothing_for_a_run_to_compile():

@@ -14,7 +14,7 @@ import math
 import os
 from pathlib import Path
 import tempfile
-from typing import Any, Dict, Tuple
+from typing import Any, Dict, Iterable, Iterator, Tuple, Union
 
 from herald_sim.analysis import paper_sense
 from herald_sim.analysis.series import RunSeries
@@ -67,12 +67,18 @@ def trajectory_columns(traj: Trajectory) -> Dict[str, np.ndarray]:
     return columns
 
 
-def write_atomically(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file in the same directory."""
+def write_atomically(path: Path, data: Union[bytes, Iterable[bytes]]) -> None:
+    """
+    Write ``data`` to ``path`` through a temporary file in the same directory.
+
+    ``data`` is bytes, or an iterable of byte chunks written as they come (a long
+    run's table is never held whole in memory).
+    """
     handle, temporary = tempfile.mkstemp(prefix=f'.{path.name}.', dir=path.parent)
     try:
         with os.fdopen(handle, 'wb') as stream:
-            stream.write(data)
+            for chunk in ([data] if isinstance(data, bytes) else data):
+                stream.write(chunk)
             stream.flush()
             os.fsync(stream.fileno())
         os.replace(temporary, path)
@@ -81,17 +87,31 @@ def write_atomically(path: Path, data: bytes) -> None:
         raise
 
 
+CSV_BLOCK_ROWS = 4096
+"""Rows of trajectory.csv formatted at a time."""
+
+
+def csv_chunks(columns: Dict[str, np.ndarray]) -> Iterator[bytes]:
+    """Yield a CSV table of equal-length columns (header first) in blocks of rows."""
+    table = io.StringIO(newline='')
+    writer = csv.writer(table)
+    writer.writerow(columns)
+    arrays = [np.asarray(c) for c in columns.values()]
+    for start in range(0, len(arrays[0]), CSV_BLOCK_ROWS):
+        writer.writerows(zip(*(a[start:start + CSV_BLOCK_ROWS].tolist() for a in arrays)))
+        yield table.getvalue().encode()
+        table.seek(0)
+        table.truncate()
+    if table.tell():
+        yield table.getvalue().encode()
+
+
 def write_run(traj: Trajectory, out: Path, figure: bool = False) -> Dict[str, Any]:
     """Write a run's summary and trajectory (and figure) into ``out``; return the summary."""
     out.mkdir(parents=True, exist_ok=True)
     series = RunSeries.from_trajectory(traj)
     result = summarise(series)
-    columns = trajectory_columns(traj)
-    table = io.StringIO(newline='')
-    writer = csv.writer(table)
-    writer.writerow(columns)
-    writer.writerows(zip(*(np.asarray(c).tolist() for c in columns.values())))
-    write_atomically(out / TRAJECTORY_NAME, table.getvalue().encode())
+    write_atomically(out / TRAJECTORY_NAME, csv_chunks(trajectory_columns(traj)))
     if figure:
         from herald_sim.analysis.figures import draw_run_figure
         draw_run_figure(series, out / FIGURE_STEM)

@@ -8,7 +8,7 @@ and hands everything to further sinks (a bag writer), so a run and its bag come 
 one computation.  Ticks are integration steps (rate 1 / dt, one substep).
 """
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Iterable, List, Optional
 
 from herald_sim.model.dynamics import Inputs, Loads, STATE_NAMES
@@ -50,26 +50,52 @@ class Trajectory:
         return self.loads[:, Loads._fields.index(name)]
 
 
-@dataclass
-class TrajectoryRecorder(Sink):
-    """A sink that keeps every state it is given."""
+_COLUMNS = (1, len(STATE_NAMES), len(Inputs._fields), len(STATE_NAMES), len(Loads._fields))
+"""Widths of the recorded row: time, states, inputs, derivatives, loads."""
+_EDGES = np.cumsum((0,) + _COLUMNS)
+BLOCK_ROWS = 8192
+"""Rows per block of the recorder (about 2 MB)."""
 
-    samples: List[Sample] = field(default_factory=list)
+
+class TrajectoryRecorder(Sink):
+    """
+    A sink that keeps every state it is given, as rows of floats in blocks.
+
+    256 bytes a step (a list of ``Sample`` objects took about 4 kB): a run of the
+    largest step count a scenario may have stays within memory.
+    """
+
+    def __init__(self) -> None:
+        self._blocks: List[np.ndarray] = []
+        self._rows = BLOCK_ROWS
+        """Rows filled in the last block."""
+        self.last: Optional[Sample] = None
 
     def state(self, stamp_ns: int, sample: Sample) -> None:
         """Keep the sample."""
-        self.samples.append(sample)
+        if self._rows == BLOCK_ROWS:
+            self._blocks.append(np.empty((BLOCK_ROWS, int(_EDGES[-1]))))
+            self._rows = 0
+        row = self._blocks[-1][self._rows]
+        row[0] = sample.time_s
+        row[_EDGES[1]:_EDGES[2]] = sample.state
+        row[_EDGES[2]:_EDGES[3]] = sample.inputs
+        row[_EDGES[3]:_EDGES[4]] = sample.derivatives
+        row[_EDGES[4]:_EDGES[5]] = sample.loads
+        self._rows += 1
+        self.last = sample
 
     def trajectory(self, sim: Simulator, error: str) -> Trajectory:
         """Return the recorded run as arrays."""
-        samples = self.samples
-        last = samples[-1]
+        last = self.last
+        assert last is not None, 'a run records its first sample before any tick'
+        rows = np.concatenate(self._blocks[:-1] + [self._blocks[-1][:self._rows]])
+        time_s, states, inputs, derivatives, loads = (
+            np.ascontiguousarray(rows[:, a:b]) for a, b in zip(_EDGES[:-1], _EDGES[1:]))
         return Trajectory(
-            sim.scenario, sim.dt_s, sim.integrator,
-            np.array([s.time_s for s in samples]), np.array([s.state for s in samples]),
-            np.array([s.inputs for s in samples]), np.array([s.derivatives for s in samples]),
-            np.array([s.loads for s in samples]), last.capsized, last.capsize_time_s,
-            last.ingress_stop_s, error)
+            sim.scenario, sim.dt_s, sim.integrator, time_s[:, 0], states, inputs,
+            derivatives, loads, last.capsized, last.capsize_time_s, last.ingress_stop_s,
+            error)
 
 
 def play(loop: RunLoop, scenario: Scenario) -> None:
