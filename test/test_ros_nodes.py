@@ -9,6 +9,7 @@ import copy
 from importlib.util import module_from_spec, spec_from_file_location
 import os
 from pathlib import Path
+import signal
 import subprocess
 import sys
 import time
@@ -17,6 +18,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from herald_sim.bags.replay import ros_environment, user_environment
 from nav_msgs.msg import Odometry
 import pytest
+import rclpy
 from rcl_interfaces.msg import ParameterType
 from rcl_interfaces.srv import GetParameters, ListParameters, SetParameters
 from rclpy.parameter import Parameter
@@ -267,3 +269,45 @@ def test_replay_runs_in_the_users_domain_unless_isolated(monkeypatch):
     private = ros_environment()
     assert 100 <= int(private['ROS_DOMAIN_ID']) < 200
     assert private['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'
+
+
+def test_the_player_stops_at_a_signal_while_the_simulator_does_not_answer(domain_id, tmp_path):
+    """
+    A simulator that never answers a service call: SIGINT ends the player at once.
+
+    The stand-in is a node named sim_node of this process with the pause service and
+    rclpy's parameter services, never spun, so every call waits.  The player must not
+    sit out its timeout_s (30 s) after the signal, and says why it stopped.
+    """
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    stand_in = rclpy.create_node('sim_node', context=context)
+    stand_in.create_service(SetBool, 'pause', lambda request, response: response)
+    log = tmp_path / 'player.log'
+    try:
+        with open(log, 'w') as stream:
+            player = subprocess.Popen(
+                [sys.executable, '-m', 'herald_sim.ros.scenario_player', '--ros-args',
+                 '-p', 'scenario:=run02'], env=ros_environment(domain_id), stdout=stream,
+                stderr=subprocess.STDOUT)
+        try:
+            deadline = time.monotonic() + STARTUP_TIMEOUT_S
+            while 'scenario_player' not in stand_in.get_node_names():
+                assert player.poll() is None and time.monotonic() < deadline, log.read_text()
+                time.sleep(0.1)
+            time.sleep(2.0)  # it finds the services and calls pause
+            assert player.poll() is None, log.read_text()
+            player.send_signal(signal.SIGINT)
+            signalled = time.monotonic()
+            code = player.wait(timeout=20)
+            stopped_s = time.monotonic() - signalled
+        finally:
+            if player.poll() is None:
+                player.kill()
+                player.wait()
+    finally:
+        stand_in.destroy_node()
+        rclpy.shutdown(context=context)
+    text = log.read_text()
+    assert code == 1 and 'SIGINT while waiting for pause' in text, text[-1000:]
+    assert stopped_s < 5.0 and 'Traceback' not in text

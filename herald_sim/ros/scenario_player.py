@@ -127,6 +127,8 @@ class ScenarioPlayer(Node):
                                  rclpy_qos(STATUS_SUBSCRIPTION_QOS))
         self._executor = EventsExecutor()
         self._executor.add_node(self)
+        self.stop: Optional[StopRequest] = None
+        """The process's stop request, once ``prepare`` has it."""
         self.statuses: Deque[Status] = deque()
         """The simulator's statuses not yet looked at, oldest first."""
         self.last_status: Optional[Status] = None
@@ -138,10 +140,21 @@ class ScenarioPlayer(Node):
     # ---------------------------------------------------------------- helpers
 
     def _call(self, client, request, what: str):
+        """
+        Call a service of the simulator; give up after timeout_s or on a signal.
+
+        A call made after the signal (pausing the simulator on the way out) runs to its
+        answer or its timeout.
+        """
+        cleaning_up = bool(self.stop)
         future = client.call_async(request)
-        self._executor.spin_until_future_complete(future, timeout_sec=self.timeout_s)
-        if not future.done():
-            raise NodeError(f'{what}: no answer from the simulator in {self.timeout_s:g} s')
+        deadline = time.monotonic() + self.timeout_s
+        while not future.done():
+            if self.stop and not cleaning_up:
+                raise NodeError(f'{self.stop.signal_name} while waiting for {what}')
+            if time.monotonic() > deadline:
+                raise NodeError(f'{what}: no answer from the simulator in {self.timeout_s:g} s')
+            self._executor.spin_once(timeout_sec=POLL_S)
         return future.result()
 
     def _wait(self, ready, what: str, stop: StopRequest) -> None:
@@ -204,6 +217,7 @@ class ScenarioPlayer(Node):
 
     def prepare(self, stop: StopRequest) -> None:
         """Connect to the simulator, take its fresh run or start one, wait for the recorder."""
+        self.stop = stop
         clients = (self.pause_client, self.parameters_client, self.atomic_client,
                    self.get_client)
         self._wait(lambda: all(c.service_is_ready() for c in clients),
