@@ -18,9 +18,9 @@ from diagnostic_msgs.msg import DiagnosticArray
 from herald_sim.bags.replay import ros_environment, user_environment
 from nav_msgs.msg import Odometry
 import pytest
-import rclpy
 from rcl_interfaces.msg import ParameterType
 from rcl_interfaces.srv import GetParameters, ListParameters, SetParameters
+import rclpy
 from rclpy.parameter import Parameter
 from rclpy.qos import (
     DurabilityPolicy, QoSPresetProfiles, QoSProfile, ReliabilityPolicy)
