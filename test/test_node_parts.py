@@ -1,5 +1,9 @@
 """Parts of the nodes that need no ROS graph: exit codes, delivery checks, marker frames."""
 
+import subprocess
+import sys
+import time
+
 from herald_sim.config import ConfigError, load_scenario
 from herald_sim.ros.markers import ShipMarkers
 from herald_sim.ros.node_main import EXIT_BAD_CONFIGURATION, NodeError, run_node
@@ -35,3 +39,28 @@ def test_markers_use_the_configured_frames():
               for m in markers.array.markers + markers.scene_array.markers}
     assert frames == {('deck water', 'hull'), ('status', 'flat'), ('ship', 'hull'),
                       ('sea', 'flat'), ('sea grid', 'world'), ('track', 'world')}
+
+
+TEARDOWN_PROBE = """
+import sys, time
+from herald_sim.ros import node_main
+node_main.TEARDOWN_TIMEOUT_S = 0.5
+if sys.argv[1] == 'hang':
+    node_main.bound_teardown()
+    time.sleep(30)  # a teardown that never ends
+else:
+    code = node_main.run_node('probe', lambda stop: (node_main.bound_teardown(), 0)[1], [])
+    time.sleep(1.5)  # past the bound: run_node cancelled it
+    sys.exit(code)
+"""
+
+
+@pytest.mark.parametrize('case, code', [('hang', 1), ('done', 0)])
+def test_a_hung_teardown_ends_the_process_and_a_finished_one_keeps_its_code(case, code):
+    """The teardown bound (Fast-DDS#6513) exits a hung process; run_node cancels it."""
+    started = time.monotonic()
+    result = subprocess.run([sys.executable, '-c', TEARDOWN_PROBE, case], capture_output=True,
+                            text=True, timeout=60)
+    assert result.returncode == code, result.stderr[-1000:]
+    assert time.monotonic() - started < 20
+    assert ('Timeout' in result.stderr) == (case == 'hang')

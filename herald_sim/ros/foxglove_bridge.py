@@ -43,7 +43,7 @@ from herald_sim.bags.tf import FOOTPRINT_FRAME, tf_from_odometry, TYPESTORE
 from herald_sim.ros.interface import (
     CLOCK_TOPIC, COMMAND_QOS, RUDDER_CMD_TOPIC, TF_TOPIC, TF_TYPE, THROTTLE_CMD_TOPIC)
 from herald_sim.ros.node_main import (
-    declare_parameters, EXIT_OK, read_once, run_node, StopRequest, STRING)
+    bound_teardown, declare_parameters, EXIT_OK, read_once, run_node, StopRequest, STRING)
 from herald_sim.ros.qos import rclpy_qos
 from herald_sim.ros.ws_compat import SubprotocolProxy
 from rcl_interfaces.msg import IntegerRange, ParameterType
@@ -315,6 +315,7 @@ def _run(stop: StopRequest) -> int:
     try:
         spin(node, stop)
     finally:
+        bound_teardown()
         node.close()
         node.destroy_node()
     return EXIT_OK

@@ -11,6 +11,7 @@ in set-parameters calls, so that they stay doubles with their ranges checked.
 
 import copy
 from dataclasses import dataclass, field
+import faulthandler
 import signal
 import sys
 import textwrap
@@ -159,6 +160,22 @@ def wants_help(args: Optional[List[str]]) -> bool:
     return any(arg in HELP_OPTIONS for arg in own)
 
 
+TEARDOWN_TIMEOUT_S = 10.0
+
+
+def bound_teardown() -> None:
+    """
+    Give the ROS teardown that follows at most ``TEARDOWN_TIMEOUT_S``, then exit 1.
+
+    Fast DDS 2.14 can spin for ever in ``delete_participant`` while a discovery callback
+    is in flight (eProsima/Fast-DDS#6513; seen here once in a recorder that had closed
+    its bag): the process then burned a core and ignored SIGTERM.  faulthandler's
+    watchdog is a C thread that needs no GIL: it prints where the process hung and
+    exits.  ``run_node`` cancels it once the teardown is done.
+    """
+    faulthandler.dump_traceback_later(TEARDOWN_TIMEOUT_S, exit=True)
+
+
 def run_node(program: str, body: Callable[[StopRequest], int],
              args: Optional[List[str]] = None, help_: Optional[NodeHelp] = None) -> int:
     """
@@ -192,4 +209,6 @@ def run_node(program: str, body: Callable[[StopRequest], int],
         # not turn the exit code into a KeyboardInterrupt's death by SIGINT.
         for signum in (signal.SIGINT, signal.SIGTERM):
             signal.signal(signum, signal.SIG_IGN)
+        bound_teardown()
         rclpy.try_shutdown()
+        faulthandler.cancel_dump_traceback_later()

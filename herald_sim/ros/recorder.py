@@ -60,8 +60,8 @@ from herald_sim.ros.interface import (
     PROGRESS_TOPIC, published_counts, RECORDED_TOPICS, ROSOUT_TOPIC, SIM_TOPICS, STATUS_TOPIC,
     StatusKey, TF_TOPIC)
 from herald_sim.ros.node_main import (
-    declare_parameters, DOUBLE, EXIT_FAILURE, EXIT_OK, NodeError, NodeHelp, parameter_error,
-    read_once, run_node, StopRequest, STRING, STRINGS)
+    bound_teardown, declare_parameters, DOUBLE, EXIT_FAILURE, EXIT_OK, NodeError, NodeHelp,
+    parameter_error, read_once, run_node, StopRequest, STRING, STRINGS)
 from herald_sim.ros.qos import rclpy_qos
 from herald_sim.runtime.timeline import END_EVENT, NANOSECONDS, START_EVENT_PREFIX
 from rclpy.duration import Duration
@@ -702,6 +702,7 @@ def _run(stop: StopRequest) -> int:
             recorder.close_after_error(error)
             return EXIT_FAILURE
     finally:
+        bound_teardown()
         recorder.writer.release()
         recorder.destroy_node()
         executor.shutdown()

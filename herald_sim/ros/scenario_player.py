@@ -41,7 +41,7 @@ from herald_sim.ros.interface import (
 from herald_sim.ros.messages import player_status_message, stamp_ns_of, status_name
 from herald_sim.ros.messages import status_values
 from herald_sim.ros.node_main import (
-    BOOL, declare_parameters, DOUBLE, EXIT_FAILURE, EXIT_OK, NodeError, NodeHelp,
+    BOOL, bound_teardown, declare_parameters, DOUBLE, EXIT_FAILURE, EXIT_OK, NodeError, NodeHelp,
     parameter_error, read_once, run_node, StopRequest, STRING, STRINGS)
 from herald_sim.ros.qos import rclpy_qos
 from herald_sim.runtime.loop import CAPSIZED, ERROR, FINISHED
@@ -346,6 +346,7 @@ def _run(stop: StopRequest) -> int:
         player.prepare(stop)
         return player.play(stop)
     finally:
+        bound_teardown()
         player.close()
 
 

@@ -53,7 +53,8 @@ from herald_sim.ros.interface import (
     STREAM_QOS, TF_QOS, TF_TOPIC, THROTTLE_CMD_TOPIC)
 from herald_sim.ros.messages import RunCounters, SimMessages
 from herald_sim.ros.node_main import (
-    declare_parameters, NodeHelp, parameter_error, rejected, run_node, StopRequest)
+    bound_teardown, declare_parameters, NodeHelp, parameter_error, rejected, run_node,
+    StopRequest)
 from herald_sim.ros.qos import rclpy_qos
 from herald_sim.runtime.loop import ENDED, GATE, RunLoop, Sink
 from herald_sim.runtime.timeline import NANOSECONDS, to_ns
@@ -726,6 +727,7 @@ def _run(stop: StopRequest) -> int:
     try:
         spin(node, stop)
     finally:
+        bound_teardown()
         node.log_counts()
         stats_file = node.get_parameter('stats_file').value
         if stats_file:
