@@ -34,10 +34,10 @@ from typing import Dict, List
 
 from diagnostic_msgs.msg import DiagnosticArray
 from herald_sim.bags.replay import NodeProcesses, ros_environment
+from herald_sim.ros.domain_node import DomainNode
 from herald_sim.ros.messages import status_name, status_values
 from rcl_interfaces.srv import SetParameters
 import rclpy
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -65,15 +65,11 @@ HOSTILE = {
 TARGETS = {'tick_rate_fraction': 0.95, 'lag_ticks': 1.0, 'hostile_accepted': 0}
 
 
-class Probe:
-    """An rclpy node of this process in the run's domain, with its executor."""
+class Probe(DomainNode):
+    """A node of this process in the run's domain that notes /clock and the diagnostics."""
 
     def __init__(self, domain_id: int) -> None:
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=domain_id)
-        self.node = rclpy.create_node('faults_probe', context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
+        super().__init__('faults_probe', domain_id)
         self.clocks: List[tuple] = []
         self.status: Dict[str, str] = {}
         self.node.create_subscription(Clock, '/clock', self._on_clock, QoSProfile(
@@ -88,18 +84,6 @@ class Probe:
     def _on_status(self, msg: DiagnosticArray) -> None:
         if status_name(msg) == '/sim_node':
             self.status = status_values(msg)
-
-    def spin_for(self, seconds: float) -> None:
-        """Serve the subscriptions for ``seconds``."""
-        deadline = time.monotonic() + seconds
-        while time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=0.01)
-
-    def close(self) -> None:
-        """Destroy the node and shut its context down."""
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.shutdown(context=self.context)
 
 
 def flood(seconds: float, rate: float) -> int:

@@ -26,10 +26,9 @@ import tempfile
 import time
 
 from herald_sim.bags.replay import NodeProcesses, ros_environment
+from herald_sim.ros.domain_node import DomainNode
 from herald_sim.ros.interface import PROGRESS_TOPIC, QosProfile, SIM_TOPICS
 from herald_sim.ros.qos import rclpy_qos
-import rclpy
-from rclpy.executors import SingleThreadedExecutor
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import get_typestore, Stores
 from rosgraph_msgs.msg import Clock
@@ -59,32 +58,16 @@ def recovered_stamps(bag: Path) -> dict:
     return stamps
 
 
-class Watch:
+class Watch(DomainNode):
     """A node of this process that notes the recorder's progress as it comes."""
 
     def __init__(self, domain_id: int) -> None:
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=domain_id)
-        self.node = rclpy.create_node('kill_recorder_watch', context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
+        super().__init__('kill_recorder_watch', domain_id)
         self.progress: list = []
         self.node.create_subscription(
             Clock, PROGRESS_TOPIC,
             lambda msg: self.progress.append((time.monotonic(), stamp_ns(msg.clock))),
             rclpy_qos(QosProfile(depth=1000)))
-
-    def spin_for(self, seconds: float) -> None:
-        """Serve the subscription for ``seconds``."""
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=0.01)
-
-    def close(self) -> None:
-        """Destroy the node and its context."""
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.shutdown(context=self.context)
 
 
 def kill_once(work: Path, index: int, rtf: float, rng: random.Random, env: dict,

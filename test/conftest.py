@@ -13,10 +13,9 @@ import time
 from typing import Callable, Iterator
 
 from herald_sim.bags.replay import NodeProcesses, ros_environment
+from herald_sim.ros.domain_node import DomainNode
 from herald_sim.sweep.batch import warm_up
 import pytest
-import rclpy
-from rclpy.executors import SingleThreadedExecutor
 
 TEST_DOMAIN_IDS = range(40, 100)
 DISCOVERY_TIMEOUT_S = 10.0
@@ -36,15 +35,11 @@ def nodes(domain_id: int) -> Iterator[NodeProcesses]:
         yield processes
 
 
-class Probe:
-    """An rclpy node of the test process in the test's domain, with its executor."""
+class Probe(DomainNode):
+    """A node of the test process in the test's domain, failing the test on a timeout."""
 
     def __init__(self, domain_id: int) -> None:
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=domain_id)
-        self.node = rclpy.create_node('test_probe', context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
+        super().__init__('test_probe', domain_id)
 
     def spin_until(self, done: Callable[[], bool], timeout_s: float = DISCOVERY_TIMEOUT_S,
                    what: str = 'the condition') -> None:
@@ -61,12 +56,6 @@ class Probe:
         future = client.call_async(request)
         self.spin_until(future.done, timeout_s, f'the answer of {client.srv_name}')
         return future.result()
-
-    def close(self) -> None:
-        """Destroy the node and shut its context down."""
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.shutdown(context=self.context)
 
 
 @pytest.fixture
