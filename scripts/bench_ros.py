@@ -45,8 +45,9 @@ import subprocess
 import sys
 import tempfile
 import time
+from typing import Dict
 
-from herald_sim.bags.replay import NodeProcesses, ros_environment
+from herald_sim.bags.replay import NodeProcesses, private_domain, ros_environment
 from herald_sim.ros.interface import (
     CLOCK_TOPIC, MARKERS_TOPIC, PROGRESS_TOPIC, SIM_TOPICS, STATE_TOPICS, STATUS_TOPIC)
 from rosbags.rosbag2 import Reader
@@ -117,10 +118,10 @@ def bag_counts(bag: Path) -> dict:
         return {c.topic: c.msgcount for c in reader.connections}
 
 
-def wall_clock(work: Path, seconds: float) -> dict:
+def wall_clock(work: Path, env: Dict[str, str], seconds: float) -> dict:
     """Measure jitter and CPU share at 100 Hz in wall-clock mode, recorder attached."""
     stats = work / 'wall_stats.json'
-    with NodeProcesses(ros_environment()) as nodes:
+    with NodeProcesses(env) as nodes:
         sim = nodes.start('sim_node', {'scenario': SCENARIO, 'rate_hz': 100.0,
                                        'real_time_factor': 1.0, 'stats_file': str(stats)},
                           work / 'wall_sim.log')
@@ -141,7 +142,8 @@ def wall_clock(work: Path, seconds: float) -> dict:
             'cpu_share': round(cpu / wall, 4)}
 
 
-def free_running(work: Path, with_recorder: bool, discarding: bool = False) -> dict:
+def free_running(work: Path, env: Dict[str, str], with_recorder: bool,
+                 discarding: bool = False) -> dict:
     """
     Measure the free-running real-time factor and the drops, recorder attached or not.
 
@@ -151,7 +153,6 @@ def free_running(work: Path, with_recorder: bool, discarding: bool = False) -> d
     name = 'free' if with_recorder else 'discard' if discarding else 'alone'
     stats, bag = work / f'{name}_stats.json', work / f'{name}_bag'
     common = {'scenario': SCENARIO}
-    env = ros_environment()
     discarder = (subprocess.Popen([sys.executable, __file__, '--discard'], env=env)
                  if discarding else None)
     try:
@@ -327,10 +328,9 @@ def discard() -> int:
     return 0
 
 
-def recorder_capacity(work: Path, seconds: float) -> dict:
+def recorder_capacity(work: Path, env: Dict[str, str], seconds: float) -> dict:
     """Measure how fast the recorder takes a stand-in simulator's ticks, 0 drops."""
     bag = work / 'capacity_bag'
-    env = ros_environment()
     with NodeProcesses(env) as nodes:
         recorder = nodes.start('recorder', {'output': str(bag), 'topics': list(SIM_TOPICS)},
                                work / 'capacity_recorder.log')
@@ -359,10 +359,10 @@ def recorder_capacity(work: Path, seconds: float) -> dict:
             'drops': fed['published'] - sum(written[topic] for topic in SIM_TOPICS_ABSOLUTE)}
 
 
-def idle_after_end(work: Path, seconds: float) -> dict:
+def idle_after_end(work: Path, env: Dict[str, str], seconds: float) -> dict:
     """Measure sim_node's CPU share once its free-running run is over (capsized)."""
     log = work / 'idle_sim.log'
-    with NodeProcesses(ros_environment()) as nodes:
+    with NodeProcesses(env) as nodes:
         sim = nodes.start('sim_node', {'scenario': 'run02', 'real_time_factor': 0.0}, log)
         wait_for_text(log, 'run over', sim)
         time.sleep(1.0)  # the end logged: let the last messages go
@@ -418,15 +418,17 @@ def main() -> int:
         return discard()
     chosen = args.only or BENCHMARKS
     report: dict = {}
-    with tempfile.TemporaryDirectory(prefix='bench_ros_') as work:
-        work = Path(work)
+    with tempfile.TemporaryDirectory(prefix='bench_ros_') as work, \
+            private_domain() as domain_id:
+        work, env = Path(work), ros_environment(domain_id)
         if 'wall_clock' in chosen:
-            report['wall_clock'] = wall_clock(work, args.seconds)
+            report['wall_clock'] = wall_clock(work, env, args.seconds)
         if 'free_running' in chosen:
-            report['free_running'] = free_running(work, with_recorder=True)
-            report['free_running_without_recorder'] = free_running(work, with_recorder=False)
+            report['free_running'] = free_running(work, env, with_recorder=True)
+            report['free_running_without_recorder'] = free_running(work, env,
+                                                                   with_recorder=False)
             report['free_running_discarding_subscriber'] = free_running(
-                work, with_recorder=False, discarding=True)
+                work, env, with_recorder=False, discarding=True)
             with_rtf = report['free_running']['real_time_factor']
             report['free_running_ratios'] = {
                 'with_recorder_over_without': round(
@@ -435,9 +437,9 @@ def main() -> int:
                     with_rtf / report['free_running_discarding_subscriber']['real_time_factor'],
                     3)}
         if 'recorder_capacity' in chosen:
-            report['recorder_capacity'] = recorder_capacity(work, args.capacity_sim_s)
+            report['recorder_capacity'] = recorder_capacity(work, env, args.capacity_sim_s)
         if 'idle_after_end' in chosen:
-            report['idle_after_end'] = idle_after_end(work, args.seconds)
+            report['idle_after_end'] = idle_after_end(work, env, args.seconds)
     report['targets'] = {**TARGETS, 'recorder_capacity_real_time_factor':
                          TARGETS['free_running_real_time_factor']}
     report['met'] = targets_met(report)

@@ -25,7 +25,6 @@ import json
 import math
 import os
 from pathlib import Path
-import random
 import subprocess
 import sys
 import tempfile
@@ -33,7 +32,7 @@ import time
 from typing import Dict, List
 
 from diagnostic_msgs.msg import DiagnosticArray
-from herald_sim.bags.replay import NodeProcesses, ros_environment
+from herald_sim.bags.replay import NodeProcesses, private_domain, ros_environment
 from herald_sim.ros.domain_node import DomainNode
 from herald_sim.ros.messages import status_name, status_values
 from rcl_interfaces.srv import SetParameters
@@ -238,10 +237,11 @@ def main() -> int:
     if args.flood is not None:
         return flood(args.flood, args.command_rate)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    report = {'flood': measure_flood(args.seconds, args.command_rate, args.rate_hz,
-                                     random.randrange(100, 200)),
-              'parameters': measure_parameters(random.randrange(100, 200)),
-              'targets': TARGETS}
+    with private_domain() as domain_id:
+        report = {'flood': measure_flood(args.seconds, args.command_rate, args.rate_hz,
+                                         domain_id),
+                  'parameters': measure_parameters(domain_id),
+                  'targets': TARGETS}
     flooded = report['flood'].get('flood', {})
     parameters = report['parameters']
     report['met'] = {

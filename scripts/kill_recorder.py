@@ -25,7 +25,7 @@ import sys
 import tempfile
 import time
 
-from herald_sim.bags.replay import NodeProcesses, ros_environment
+from herald_sim.bags.replay import NodeProcesses, private_domain, ros_environment
 from herald_sim.ros.domain_node import DomainNode
 from herald_sim.ros.interface import PROGRESS_TOPIC, QosProfile, SIM_TOPICS
 from herald_sim.ros.qos import rclpy_qos
@@ -122,17 +122,18 @@ def main() -> int:
     parser.add_argument('--seed', type=int, default=None, help='random seed')
     args = parser.parse_args()
     rng = random.Random(args.seed)
-    env = ros_environment()
-    watch = Watch(int(env['ROS_DOMAIN_ID']))
     kills = []
-    try:
-        with tempfile.TemporaryDirectory(prefix='kill_recorder_') as work:
-            for index in range(args.kills):
-                kills.append(kill_once(Path(work), index, MODES[index % len(MODES)], rng,
-                                       env, watch))
-                print(json.dumps(kills[-1]), file=sys.stderr)
-    finally:
-        watch.close()
+    with private_domain() as domain_id:
+        env = ros_environment(domain_id)
+        watch = Watch(domain_id)
+        try:
+            with tempfile.TemporaryDirectory(prefix='kill_recorder_') as work:
+                for index in range(args.kills):
+                    kills.append(kill_once(Path(work), index, MODES[index % len(MODES)], rng,
+                                           env, watch))
+                    print(json.dumps(kills[-1]), file=sys.stderr)
+        finally:
+            watch.close()
     smallest = min(kill['share'] for kill in kills)
     print(json.dumps({'kills': kills, 'smallest_share': smallest, 'target_share': TARGET_SHARE,
                       'met': smallest >= TARGET_SHARE}, indent=2))

@@ -7,12 +7,11 @@ pytest finds them here by name; no test imports them.
 import fcntl
 import os
 from pathlib import Path
-import random
 import subprocess
 import time
 from typing import Callable, Iterator
 
-from herald_sim.bags.replay import NodeProcesses, ros_environment
+from herald_sim.bags.replay import NodeProcesses, private_domain, ros_environment
 from herald_sim.ros.domain_node import DomainNode
 from herald_sim.sweep.batch import warm_up
 import pytest
@@ -22,10 +21,16 @@ DISCOVERY_TIMEOUT_S = 10.0
 
 
 @pytest.fixture
-def domain_id(monkeypatch) -> int:
-    """Return a private ROS_DOMAIN_ID for this test; keep DDS on this host."""
+def domain_id(monkeypatch) -> Iterator[int]:
+    """
+    Return a ROS_DOMAIN_ID reserved for this test on this host; keep DDS on this host.
+
+    Reserved, not drawn at random: two pytest workers in one domain see each other's
+    nodes (a foreign /clock, a second simulator).
+    """
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    return random.choice(TEST_DOMAIN_IDS)
+    with private_domain(TEST_DOMAIN_IDS) as reserved:
+        yield reserved
 
 
 @pytest.fixture

@@ -11,7 +11,6 @@ tick schedule are unit tests of the run loop (test_runtime.py).
 import json
 import math
 from pathlib import Path
-import random
 
 from herald_sim.analysis.channel import FIELDS
 from herald_sim.bags.offline import run_with_bag
@@ -52,7 +51,7 @@ def bags(tmp_path_factory):
     """Return (live bag, offline bag) of the scenario, on the accident's clock."""
     root = tmp_path_factory.mktemp('bags')
     live, offline = root / 'live', root / 'offline'
-    assert replay(SCENARIO, live, overrides=ORIGIN, domain_id=random.randrange(40, 100)) == 0
+    assert replay(SCENARIO, live, overrides=ORIGIN, isolated=True) == 0
     run_with_bag(load_scenario(SCENARIO, overrides=ORIGIN), offline, dt_s=1 / 50)
     return live, offline
 

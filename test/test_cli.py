@@ -122,6 +122,15 @@ def test_an_output_that_is_a_file_or_read_only_is_a_one_line_error(tmp_path, cap
     assert error.count('\n') == 1 and '/proc/herald_sim_test' in error
 
 
+@pytest.mark.parametrize('domain', ['abc', '-1', '1e3'])
+def test_live_refuses_a_domain_that_is_not_a_whole_number(monkeypatch, capsys, domain):
+    """No node is started: one line naming ROS_DOMAIN_ID, exit 2."""
+    monkeypatch.setenv('ROS_DOMAIN_ID', domain)
+    assert cli.main(['live', 'run02']) == 2
+    error = capsys.readouterr().err
+    assert error.count('\n') == 1 and 'ROS_DOMAIN_ID' in error
+
+
 def test_a_full_disk_leaves_no_summary_beside_a_truncated_trajectory(tmp_path, monkeypatch):
     from herald_sim.analysis import run_files
 

@@ -14,6 +14,8 @@ errors and Ctrl-C.  The bag is then read back (``herald_sim.bags.reader``) and i
 figure drawn as ``DIR/figure.png``.
 """
 
+from contextlib import contextmanager, ExitStack
+import fcntl
 import os
 from pathlib import Path
 import random
@@ -22,7 +24,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from typing import Dict, Optional, Sequence
+from typing import Dict, Iterator, Optional, Sequence
 
 from herald_sim.analysis.figures import draw_run_figure
 from herald_sim.bags.reader import read_bag
@@ -30,7 +32,11 @@ from herald_sim.config import ConfigError, load_scenario, scenario_path
 import yaml
 
 REPLAY_DOMAIN_IDS = range(100, 200)
-"""Private ROS_DOMAIN_IDs of replays (the tests use 40-99)."""
+"""Private ROS_DOMAIN_IDs of replays and benchmarks (the tests use 40-99)."""
+DOMAIN_LOCKS = Path(tempfile.gettempdir()) / 'herald_sim_domains'
+"""One lock file per private domain in use on this host (``private_domain``)."""
+DOMAIN_WAIT_S = 60.0
+"""Longest wait for a free private domain when every one is taken."""
 STOP_TIMEOUT_S = 10.0
 RECORDER_TIMEOUT_S = 30.0
 """How long the recorder may take to close the bag after the player has ended."""
@@ -52,11 +58,51 @@ def user_environment() -> Dict[str, str]:
     return env
 
 
-def ros_environment(domain_id: Optional[int] = None) -> Dict[str, str]:
-    """Return the environment for the nodes in a private domain on this host (random if None)."""
+@contextmanager
+def private_domain(ids: Sequence[int] = REPLAY_DOMAIN_IDS) -> Iterator[int]:
+    """
+    Reserve a ROS_DOMAIN_ID of ``ids`` that no other process on this host has reserved.
+
+    The reservation is an exclusive ``flock`` on ``DOMAIN_LOCKS/<id>.lock``, held until
+    the ``with`` block ends; the kernel drops it when the process dies, so a crash leaves
+    nothing to clean up.  Two runs that picked the same domain at random (two pytest
+    workers, two isolated replays) would see each other's nodes: a second simulator, a
+    foreign /clock.  Waits at most ``DOMAIN_WAIT_S`` when every domain is taken.
+    """
+    DOMAIN_LOCKS.mkdir(exist_ok=True)
+    try:
+        DOMAIN_LOCKS.chmod(0o1777)  # shared by every user, like /tmp
+    except PermissionError:
+        pass  # another user's directory: already shared
+    candidates = random.sample(list(ids), len(ids))
+    deadline = time.monotonic() + DOMAIN_WAIT_S
+    while True:
+        for domain_id in candidates:
+            try:
+                handle = os.open(DOMAIN_LOCKS / f'{domain_id}.lock', os.O_RDWR | os.O_CREAT,
+                                 0o666)
+            except OSError:
+                continue  # another user's lock file: not ours to take
+            try:
+                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                os.close(handle)
+                continue
+            try:
+                yield domain_id
+            finally:
+                os.close(handle)
+            return
+        if time.monotonic() > deadline:
+            raise RuntimeError(f'every private ROS domain {min(ids)}-{max(ids)} is in use '
+                               f'on this host (locks in {DOMAIN_LOCKS})')
+        time.sleep(POLL_S)
+
+
+def ros_environment(domain_id: int) -> Dict[str, str]:
+    """Return the environment for the nodes in the domain ``domain_id``, on this host only."""
     env = user_environment()
-    env['ROS_DOMAIN_ID'] = str(random.choice(REPLAY_DOMAIN_IDS) if domain_id is None
-                               else domain_id)
+    env['ROS_DOMAIN_ID'] = str(domain_id)
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     return env
 
@@ -142,6 +188,25 @@ def _wait_for_player(nodes: NodeProcesses, timeout_s: float) -> str:
         time.sleep(POLL_S)
 
 
+def _run_nodes(env: Dict[str, str], common: dict, bag: Path, rate_hz: float, substeps: int,
+               realtime: bool, compression: str, player_timeout_s: float) -> Optional[str]:
+    """Run the three nodes in ``env`` until the recorder has closed ``bag``; what failed."""
+    with NodeProcesses(env) as nodes:
+        nodes.start('sim_node', {**common, 'rate_hz': float(rate_hz), 'substeps': int(substeps),
+                                 'real_time_factor': 1.0 if realtime else 0.0,
+                                 'start_paused': True})
+        nodes.start('recorder', {**common, 'output': str(bag), 'compression': compression})
+        nodes.start('scenario_player', {**common, 'wait_for_recorder': True})
+        failure = _wait_for_player(nodes, player_timeout_s)
+        if failure:
+            return failure
+        recorder = nodes.wait('recorder', RECORDER_TIMEOUT_S)
+        if recorder != EXIT_OK:
+            return ('the recorder did not close the bag in time' if recorder is None
+                    else f'recorder exited with {recorder}')
+    return None
+
+
 def replay(scenario: str, bag: Path, realtime: bool = False, overrides: Sequence[str] = (),
            rate_hz: float = 50.0, substeps: int = 1, model_file: Optional[Path] = None,
            compression: str = 'none', domain_id: Optional[int] = None,
@@ -165,25 +230,22 @@ def replay(scenario: str, bag: Path, realtime: bool = False, overrides: Sequence
               'model_file': str(model_file) if model_file else ''}
     player_timeout_s = timeout_s or loaded.t_end_s + PLAYER_MARGIN_S
     bag.parent.mkdir(parents=True, exist_ok=True)
-    if domain_id is not None or isolated:
-        env = ros_environment(domain_id)
-        print(f'herald-sim replay: in the private ROS_DOMAIN_ID {env["ROS_DOMAIN_ID"]} on this '
-              'host', file=sys.stderr)
-    else:
-        env = user_environment()
-    with NodeProcesses(env) as nodes:
-        nodes.start('sim_node', {**common, 'rate_hz': float(rate_hz), 'substeps': int(substeps),
-                                 'real_time_factor': 1.0 if realtime else 0.0,
-                                 'start_paused': True})
-        nodes.start('recorder', {**common, 'output': str(bag), 'compression': compression})
-        nodes.start('scenario_player', {**common, 'wait_for_recorder': True})
-        failure = _wait_for_player(nodes, player_timeout_s)
-        if failure:
-            return _fail(failure)
-        recorder = nodes.wait('recorder', RECORDER_TIMEOUT_S)
-        if recorder != EXIT_OK:
-            return _fail('the recorder did not close the bag in time' if recorder is None
-                         else f'recorder exited with {recorder}')
+    with ExitStack() as reservation:
+        if isolated and domain_id is None:
+            try:
+                domain_id = reservation.enter_context(private_domain())
+            except RuntimeError as error:
+                return _fail(str(error))
+        if domain_id is not None:
+            env = ros_environment(domain_id)
+            print(f'herald-sim replay: in the private ROS_DOMAIN_ID {domain_id} on this host',
+                  file=sys.stderr)
+        else:
+            env = user_environment()
+        failure = _run_nodes(env, common, bag, rate_hz, substeps, realtime, compression,
+                             player_timeout_s)
+    if failure:
+        return _fail(failure)
     _, series = read_bag(bag)
     figures = draw_run_figure(series, bag / 'figure')
     ending = 'capsized' if series.capsized else 'ended'

@@ -18,6 +18,7 @@ from typing import List, Optional, Sequence
 
 from herald_sim.bags.replay import NodeProcesses, ros_environment
 from herald_sim.config import ConfigError, load_scenario, scenario_path
+from herald_sim.config.errors import clip
 from herald_sim.ros.node_main import (
     EXIT_BAD_CONFIGURATION, EXIT_OK, NodeError, run_node, StopRequest)
 from rclpy.parameter import Parameter
@@ -37,7 +38,12 @@ def live(scenario: str, foxglove: bool = False, host: str = '127.0.0.1', port: i
         return EXIT_BAD_CONFIGURATION
     common = {'scenario': scenario_file, 'overrides': list(overrides),
               'model_file': str(model_file) if model_file else ''}
-    env = ros_environment(int(os.environ.get('ROS_DOMAIN_ID', '0')))
+    domain = os.environ.get('ROS_DOMAIN_ID', '').strip() or '0'
+    if not (domain.isdigit() and domain.isascii()):
+        print(f'herald-sim live: error: ROS_DOMAIN_ID: expected a whole number, got '
+              f"'{clip(domain)}'", file=sys.stderr)
+        return EXIT_BAD_CONFIGURATION
+    env = ros_environment(int(domain))
     os.environ.update(env)  # the bridge, in this process, joins the children's domain
 
     def body(stop: StopRequest) -> int:
