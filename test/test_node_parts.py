@@ -1,5 +1,6 @@
 """Parts of the nodes that need no ROS graph: exit codes, delivery checks, marker frames."""
 
+import signal
 import subprocess
 import sys
 import time
@@ -21,6 +22,22 @@ def test_a_configuration_error_exits_2_and_a_programming_error_keeps_its_traceba
     assert run_node('test_node', bad_configuration, []) == EXIT_BAD_CONFIGURATION
     with pytest.raises(ValueError, match='a bug'):
         run_node('test_node', programming_error, [])
+
+
+def test_a_node_run_in_process_leaves_the_signal_handlers_as_it_found_them():
+    """
+    SIGINT and SIGTERM are ignored only during the teardown.
+
+    An ignored signal is inherited by every child process: a test worker that had run a
+    node in-process started sweeps that Ctrl-C could not stop.
+    """
+    before = {signum: signal.getsignal(signum) for signum in (signal.SIGINT, signal.SIGTERM)}
+    assert run_node('test_node', lambda stop: 0, []) == 0
+    assert {signum: signal.getsignal(signum) for signum in before} == before
+    child = subprocess.run([sys.executable, '-c', 'import signal; print(signal.getsignal('
+                            'signal.SIGINT) is signal.default_int_handler)'],
+                           capture_output=True, text=True, timeout=60)
+    assert child.stdout.strip() == 'True'
 
 
 def test_the_player_fails_when_a_command_is_not_acknowledged():

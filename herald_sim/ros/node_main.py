@@ -44,12 +44,15 @@ class NodeError(RuntimeError):
     """A node cannot do its job; the message says why (printed, exit code 1)."""
 
 
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
 class StopRequest:
     """Becomes true when the process receives SIGINT or SIGTERM."""
 
     def __init__(self) -> None:
         self.signal_name = ''
-        for signum in (signal.SIGINT, signal.SIGTERM):
+        for signum in STOP_SIGNALS:
             signal.signal(signum, self._handle)
 
     def _handle(self, signum: int, _frame) -> None:
@@ -196,6 +199,7 @@ def run_node(program: str, body: Callable[[StopRequest], int],
         print(f'{program}: error: the command line: {clip(str(error), MAX_REASON_CHARS)}',
               file=sys.stderr)
         return EXIT_BAD_CONFIGURATION
+    handlers = {signum: signal.getsignal(signum) for signum in STOP_SIGNALS}
     try:
         return body(StopRequest())
     except (ConfigError, ParameterException, NameValidationException) as error:
@@ -206,9 +210,13 @@ def run_node(program: str, body: Callable[[StopRequest], int],
         return EXIT_FAILURE
     finally:
         # The work is done: a signal now (ros2 launch stopping the other nodes) must
-        # not turn the exit code into a KeyboardInterrupt's death by SIGINT.
-        for signum in (signal.SIGINT, signal.SIGTERM):
+        # not turn the exit code into a KeyboardInterrupt's death by SIGINT.  The
+        # handlers of before are put back after: an ignored signal is inherited by every
+        # process this one starts later (``herald-sim live`` runs a node in the CLI's).
+        for signum in STOP_SIGNALS:
             signal.signal(signum, signal.SIG_IGN)
         bound_teardown()
         rclpy.try_shutdown()
         faulthandler.cancel_dump_traceback_later()
+        for signum, handler in handlers.items():
+            signal.signal(signum, handler if handler is not None else signal.SIG_DFL)
