@@ -280,8 +280,9 @@ def start_sim_and_recorder(nodes, tmp_path, probe, **recorder_params):
     """
     Start sim_node (paused, then 5x real time) and a recorder of its topics.
 
-    sim_node resumes once the recorder records (a recorder joining a running simulator
-    has each topic from the moment its subscription matched: the first ticks ragged).
+    sim_node resumes once the recorder subscribes to every topic, as the player's
+    ``wait_for_recorder`` has it (a recorder joining a running simulator has each topic
+    from the moment its subscription matched: the first ticks ragged).
     """
     nodes.start('sim_node', {'scenario': 'run04', 'real_time_factor': 5.0,
                              'overrides': ['t_end_s=600'], 'start_paused': True},
@@ -291,7 +292,10 @@ def start_sim_and_recorder(nodes, tmp_path, probe, **recorder_params):
     clocks = []
     probe.node.create_subscription(Clock, CLOCK_TOPIC, clocks.append,
                                    rclpy_qos(QosProfile(depth=1000)))
-    probe.spin_until(lambda: (bag / 'bag.mcap').exists(), timeout_s=30.0, what='the recorder')
+    probe.spin_until(lambda: all(
+        any(info.node_name == 'recorder'
+            for info in probe.node.get_subscriptions_info_by_topic('/' + topic.lstrip('/')))
+        for topic in SIM_TOPICS), timeout_s=30.0, what="the recorder's subscriptions")
     pause = probe.node.create_client(SetBool, 'pause')
     assert probe.call(pause, SetBool.Request(data=False)).success
     probe.spin_until(lambda: len(clocks) > 50, timeout_s=30.0, what='ticks')
