@@ -376,7 +376,8 @@ def test_sigkilled_recorder_loses_at_most_the_last_second(nodes, probe, tmp_path
 
     What the recorder had written is what it announced on recorder/progress (the probe
     notes when); the recovered bag must hold every tick up to the last second before
-    the kill, of sim time or of wall time, whichever is less.
+    the kill, of sim time or of wall time, whichever is less, from the moment the
+    topic's subscription matched (the recorder joins a running simulator).
     """
     nodes.start('sim_node', {'scenario': 'run04', 'real_time_factor': 2.0,
                              'overrides': ['t_end_s=600']}, tmp_path / 'sim_node.log')
@@ -406,15 +407,19 @@ def test_sigkilled_recorder_loses_at_most_the_last_second(nodes, probe, tmp_path
         written = [stamp for wall, stamp in progress if wall <= killed_at]
         second_ago = [stamp for wall, stamp in progress if wall <= killed_at - 1.0]
         guard_ns = max(written[-1] - NS, second_ago[-1] if second_ago else 0)
-        expected = range(written[0], guard_ns + 1, TICK_NS)
         messages = read_bag(bag)
-        assert len(expected) > 25
         for topic in (CLOCK_TOPIC, '/odom'):
             if topic == CLOCK_TOPIC:
                 stamps = set(clock_stamps(messages))
             else:
                 stamps = {stamp_ns(msg.header.stamp) for _, msg in messages[topic]}
-            assert len(stamps.intersection(expected)) >= 0.99 * len(expected)
+            # Joining a running simulator, each topic begins when its subscription
+            # matched: within a second of the first clock written.
+            assert min(stamps) <= written[0] + NS
+            expected = range(max(written[0], min(stamps)), guard_ns + 1, TICK_NS)
+            assert len(expected) > 25
+            assert len(stamps.intersection(expected)) >= 0.99 * len(expected), \
+                (topic, min(stamps), written[0], guard_ns)
 
 
 def assert_closed_what_it_could(bag: Path) -> None:
