@@ -292,10 +292,13 @@ def start_sim_and_recorder(nodes, tmp_path, probe, **recorder_params):
     clocks = []
     probe.node.create_subscription(Clock, CLOCK_TOPIC, clocks.append,
                                    rclpy_qos(QosProfile(depth=1000)))
-    probe.spin_until(lambda: all(
-        any(info.node_name == 'recorder'
-            for info in probe.node.get_subscriptions_info_by_topic('/' + topic.lstrip('/')))
-        for topic in SIM_TOPICS), timeout_s=30.0, what="the recorder's subscriptions")
+
+    def subscribed(topic: str) -> bool:
+        infos = probe.node.get_subscriptions_info_by_topic(probe.node.resolve_topic_name(topic))
+        return any(info.node_name == 'recorder' for info in infos)
+
+    probe.spin_until(lambda: all(map(subscribed, SIM_TOPICS)), timeout_s=30.0,
+                     what="the recorder's subscriptions")
     pause = probe.node.create_client(SetBool, 'pause')
     assert probe.call(pause, SetBool.Request(data=False)).success
     probe.spin_until(lambda: len(clocks) > 50, timeout_s=30.0, what='ticks')

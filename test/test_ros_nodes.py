@@ -18,11 +18,11 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray
 from herald_sim.bags import replay as replay_module
 from herald_sim.bags.replay import private_domain, ros_environment, user_environment
+from herald_sim.ros.domain_node import DomainNode
 from nav_msgs.msg import Odometry
 import pytest
 from rcl_interfaces.msg import ParameterType
 from rcl_interfaces.srv import GetParameters, ListParameters, SetParameters
-import rclpy
 from rclpy.parameter import Parameter
 from rclpy.qos import (
     DurabilityPolicy, QoSPresetProfiles, QoSProfile, ReliabilityPolicy)
@@ -295,10 +295,8 @@ def test_the_player_stops_at_a_signal_while_the_simulator_does_not_answer(domain
     rclpy's parameter services, never spun, so every call waits.  The player must not
     sit out its timeout_s (30 s) after the signal, and says why it stopped.
     """
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=domain_id)
-    stand_in = rclpy.create_node('sim_node', context=context)
-    stand_in.create_service(SetBool, 'pause', lambda request, response: response)
+    stand_in = DomainNode('sim_node', domain_id)
+    stand_in.node.create_service(SetBool, 'pause', lambda request, response: response)
     log = tmp_path / 'player.log'
     try:
         with open(log, 'w') as stream:
@@ -308,7 +306,7 @@ def test_the_player_stops_at_a_signal_while_the_simulator_does_not_answer(domain
                 stderr=subprocess.STDOUT)
         try:
             deadline = time.monotonic() + STARTUP_TIMEOUT_S
-            while 'scenario_player' not in stand_in.get_node_names():
+            while 'scenario_player' not in stand_in.node.get_node_names():
                 assert player.poll() is None and time.monotonic() < deadline, log.read_text()
                 time.sleep(0.1)
             time.sleep(2.0)  # it finds the services and calls pause
@@ -322,8 +320,7 @@ def test_the_player_stops_at_a_signal_while_the_simulator_does_not_answer(domain
                 player.kill()
                 player.wait()
     finally:
-        stand_in.destroy_node()
-        rclpy.shutdown(context=context)
+        stand_in.close()
     text = log.read_text()
     assert code == 1 and 'SIGINT while waiting for pause' in text, text[-1000:]
     assert stopped_s < 5.0 and 'Traceback' not in text
