@@ -519,13 +519,18 @@ def test_a_message_lost_on_the_way_makes_the_bag_incomplete():
     assert rig.recording.report(BAG) == Ending.INCOMPLETE
 
 
+JOINED_AFTER = 10
+"""Ticks of the run before the recorder of ``stopped_mid_run`` joined."""
+
+
 def stopped_mid_run(drop_odom_at: Optional[int] = None, late_odom_from: Optional[int] = None,
                     ticks: int = 6) -> Rig:
     """
-    Record ticks 1-``ticks`` with statuses at ticks 1 and 3 only, then stop (a SIGINT).
+    Record ticks 1-``ticks`` of a run joined late, statuses at ticks 1 and 3 only; stop.
 
-    Odom of ``drop_odom_at`` is lost; odom from ``late_odom_from`` on arrives (in its
-    order) after everything else is written.
+    The recorder joined after ``JOINED_AFTER`` ticks; it stops as on a SIGINT.  Odom of
+    ``drop_odom_at`` is lost; odom from ``late_odom_from`` on arrives (in its order)
+    after everything else is written.
     """
     rig = Rig()
     late = []
@@ -536,7 +541,7 @@ def stopped_mid_run(drop_odom_at: Optional[int] = None, late_odom_from: Optional
             elif topic != ODOM or tick != drop_odom_at:
                 rig.arrive(topic, data, at, sequence=tick)
         if tick in (1, 3):
-            rig.status(tick, run=1, statuses=tick // 2 + 1)
+            rig.status(tick, run=1, statuses=tick // 2 + 1, clocks=JOINED_AFTER + tick)
         rig.release()
     rig.wall_ns += SKEW_NS + 1
     rig.release()
@@ -556,6 +561,32 @@ def test_a_loss_before_the_last_status_is_not_made_up_by_the_ticks_after_it():
     rig = stopped_mid_run(drop_odom_at=3)
     assert rig.bag.counts[ODOM] == 5
     assert rig.recording.missing_counts() == {ODOM: (1, 2)}
+    assert rig.recording.report(BAG) == Ending.INCOMPLETE
+
+
+@pytest.mark.parametrize('saw_it_paused', [False, True])
+def test_a_recorder_with_the_run_from_its_start_counts_a_first_tick_lost(saw_it_paused):
+    """
+    The first tick's odom lost (the first diagnostics count it): missing, 2 of 3 written.
+
+    The recorder has the run from its start because every /clock the diagnostics count
+    is written, or because it saw the run paused before its first tick (then even a lost
+    first /clock counts).
+    """
+    rig = Rig()
+    if saw_it_paused:
+        rig.status(0, run=1, clocks=0)
+    for tick in (1, 2, 3):
+        for topic, data, at in tick_messages(tick):
+            if not (tick == 1 and topic in (ODOM, *[CLOCK_T] * saw_it_paused)):
+                rig.arrive(topic, data, at, sequence=tick)
+        rig.status(tick, run=1, statuses=tick + saw_it_paused)
+        rig.release()
+    rig.wall_ns += SKEW_NS + 1
+    rig.release()
+    rig.recording.finish()
+    lost = {ODOM: (2, 3), **({CLOCK_T: (2, 3)} if saw_it_paused else {})}
+    assert rig.recording.missing_counts() == lost
     assert rig.recording.report(BAG) == Ending.INCOMPLETE
 
 
@@ -663,7 +694,12 @@ def test_the_bag_ends_after_end_once_nothing_arrived_for_drain_idle():
 
 
 def test_the_bag_ends_drain_timeout_after_end_with_messages_missing():
-    """Missing messages keep it open until drain_timeout_s (10 s), then it is incomplete."""
+    """
+    Missing messages keep it open until drain_timeout_s (10 s), then it is incomplete.
+
+    The recorder has the run from its first tick: of the 3 ticks the last diagnostics
+    count, 2 are written.
+    """
     rig = Rig()
     rig.tick(1, status_run=1)
     rig.arrive(EVENTS, event_cdr(END_EVENT), tick_published_ns(1) + 10 * US)
@@ -672,7 +708,7 @@ def test_the_bag_ends_drain_timeout_after_end_with_messages_missing():
     rig.release()
     rig.later(1.0)
     assert not rig.recording.scenario_over()
-    assert rig.recording.missing_counts() == {topic: (1, 2) for topic in (CLOCK_T, ODOM, HEEL)}
+    assert rig.recording.missing_counts() == {topic: (2, 3) for topic in (CLOCK_T, ODOM, HEEL)}
     rig.later(9.0)
     assert rig.recording.scenario_over()
     rig.recording.finish()

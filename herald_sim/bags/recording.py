@@ -34,7 +34,8 @@ before the first /clock.
 
 Drops: the bag is incomplete when it holds fewer messages of a topic than the
 simulator's diagnostics say it published since the first diagnostics written (a
-recorder that joined late has not missed what was published before it).  The messages
+recorder that joined late has not missed what was published before it), or, when the
+recorder has the run from its start, since the run began: a first tick lost counts.  The messages
 written are counted by publication time, from the first diagnostics written to the
 last: those the last diagnostics do not count yet (published after them: a recorder
 stopped mid-run) would otherwise make up for ones lost before.
@@ -74,6 +75,9 @@ of sim_node's pacing window (PACING_WINDOW_TICKS, 50), which it seldom holds up.
 PROGRESS_PERIOD_S = 0.05
 """... or this long after the last one, when there is news (a publication costs about
 25 us, more under load: every few ticks was 20 % of the recorder's time)."""
+HELD_UNCOUNTED_LIMIT = 100_000
+"""Most messages written before the simulator's first diagnostics whose counting waits
+for them (a few seconds of ticks: the simulator publishes diagnostics every second)."""
 SIM_TIME_KEEP = 1 << 14
 """/clock messages remembered for the sim time of late header-less messages."""
 ORIGIN_SLACK_NS = NANOSECONDS // 1000
@@ -273,8 +277,12 @@ class Recording:
         """How a new run showed ('' while none did)."""
         self._last_status_key: Optional[tuple] = None
         self._baseline: Optional[Tuple[int, Dict[str, int]]] = None
-        """When the first diagnostics after the first /clock were published, and their
-        counts: drops are counted from them, by publication time."""
+        """When the first diagnostics after the first /clock were published, and the counts
+        drops are counted from (``_set_baseline``), by publication time."""
+        self._unstarted_runs: set = set()
+        """Runs whose diagnostics came before their first tick (no /clock published)."""
+        self._held_uncounted = 0
+        """Messages written before the first diagnostics were accepted."""
         self._before_first_clock: List[tuple] = []
         """The simulator's diagnostics from before the first /clock: (key, run, stamp, CDR,
         the run's origin in ns)."""
@@ -425,8 +433,7 @@ class Recording:
             own_ns = content_stamp_ns(data, feed.msgtype)
             self._latched_before_first_clock.append((stamp_ns, feed.topic, data, own_ns))
             return
-        elif (self._baseline is not None and published_ns > self._baseline[0]
-              and feed.topic != self.status_topic):
+        elif feed.topic != self.status_topic and self._counted(published_ns):
             self._count_written(feed.topic, published_ns)
         if feed.topic == self.events_topic:
             self._note_event(data)
@@ -452,6 +459,8 @@ class Recording:
         origin_ns = stamp_ns - round(float(values.get(StatusKey.MODEL_TIME, '0')) * NANOSECONDS)
         if self.first_clock_ns is None or published_ns < self.first_clock_ns:
             self._before_first_clock.append((key, run, stamp_ns, data, origin_ns))
+            if values.get(self._clock_count_key) == '0':
+                self._unstarted_runs.add(run)
             return False
         if self.run is None:
             self.run = run
@@ -465,7 +474,7 @@ class Recording:
         self._last_status_key = key
         self.sim_counts = published_counts(values)
         if self._baseline is None:
-            self._baseline = (published_ns, dict(self.sim_counts))
+            self._set_baseline(published_ns, run)
         else:
             self._written_counted[self.status_topic] += 1
         self._status_published_ns = published_ns
@@ -474,6 +483,35 @@ class Recording:
             self._written_counted[topic] += counted
             del later[:counted]
         return True
+
+    def _counted(self, published_ns: int) -> bool:
+        """Whether a message written now counts against the simulator's counts."""
+        if self._baseline is not None:
+            return published_ns > self._baseline[0]
+        # Held for the first diagnostics to decide (``_set_baseline``), within a bound.
+        self._held_uncounted += 1
+        return self.status_topic in self.feeds and self._held_uncounted <= HELD_UNCOUNTED_LIMIT
+
+    def _set_baseline(self, published_ns: int, run: Optional[str]) -> None:
+        """
+        Take the first diagnostics of the run recorded as the baseline of the counts.
+
+        A recorder that has the run from its start (it saw the run paused before its first
+        tick, or has written every /clock the diagnostics count) must hold every message
+        of the simulator's ticks from the first on, those of the first tick too: their
+        topics count from 0.  Otherwise (it joined later) and for the latched topics and
+        the diagnostics, the counts start at these diagnostics.
+        """
+        counts = dict(self.sim_counts)
+        from_start = self._held_uncounted <= HELD_UNCOUNTED_LIMIT and (
+            run in self._unstarted_runs or self._clocks_written == counts.get(self.clock_topic))
+        for topic, later in self._written_later.items():
+            feed = self.feeds[topic]
+            if from_start and feed.single_publisher and not feed.latched:
+                counts[topic] = 0
+            else:
+                del later[:bisect_right(later, published_ns)]
+        self._baseline = (published_ns, counts)
 
     def _count_written(self, topic: str, published_ns: int) -> None:
         """Count a message written: at once if the last diagnostics count it, else later."""
