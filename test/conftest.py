@@ -16,6 +16,7 @@ from herald_sim.ros.replay import NodeProcesses, private_domain, ros_environment
 from herald_sim.sweep.batch import warm_up
 from herald_sim_testing.domain_node import DomainNode
 import pytest
+import rclpy
 
 DISCOVERY_TIMEOUT_S = 10.0
 
@@ -44,6 +45,17 @@ def domain_id(monkeypatch) -> Iterator[int]:
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     with private_domain() as reserved:
         yield reserved
+
+
+@pytest.fixture
+def context(domain_id: int) -> Iterator[rclpy.Context]:
+    """Return an rclpy context of the test's private domain (shut down after)."""
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    try:
+        yield context
+    finally:
+        rclpy.shutdown(context=context)
 
 
 @pytest.fixture

@@ -12,8 +12,8 @@ bound; a recorder never more than a window behind unless it stalled.
 from typing import List, Optional, Tuple
 
 from herald_sim.runtime.pacer import (
-    CATCH_UP_BATCH_S, EARLY_FRACTION, FREE_RUN_BATCH_S, MATCH_TIMEOUT_S,
-    MIN_TIMER_PERIOD_S, Pacer, PACING_STALL_S, STALL_WARNING)
+    CATCH_UP_BATCH_S, EARLY_FRACTION, FREE_RUN_BATCH_S, MATCH_TIMEOUT_S, MIN_TIMER_PERIOD_S,
+    Pacer, PACING_STALL_S, RECORDER_WAIT_S, STALL_WARNING)
 from herald_sim.runtime.timeline import NANOSECONDS
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -27,7 +27,7 @@ class FakeClock:
     """Monotonic nanoseconds that move only when told."""
 
     def __init__(self) -> None:
-        self.ns = 10**12  # far from 0: 0 means 'not set' to the pacer
+        self.ns = 10**12
 
     def __call__(self) -> int:
         return self.ns
@@ -50,6 +50,9 @@ class FakeRun:
         """(tick, clock when it started) of every tick run."""
         self.recorders = 0
         self.connected = True
+        self.awaits_recorders = False
+        self.settled = 0
+        """How many waits for the subscribers ended."""
         self.timer_restarts = 0
         self.warnings: List[str] = []
         self.on_tick = None
@@ -80,6 +83,9 @@ class FakeRun:
 
     def recorder_count(self) -> int:
         return self.recorders
+
+    def subscribers_settled(self) -> None:
+        self.settled += 1
 
     def restart_timer(self) -> None:
         self.timer_restarts += 1
@@ -271,16 +277,22 @@ def test_nothing_runs_while_paused_and_a_resumption_starts_the_schedule_from_the
 
 # ---------------------------------------------------------------- recorders and subscribers
 
-def test_the_first_tick_waits_for_the_subscribers_at_most_the_match_timeout():
+@pytest.mark.parametrize('awaits_recorders', [False, True])
+def test_the_first_tick_waits_for_the_subscribers_at_most_its_bound(awaits_recorders):
+    """MATCH_TIMEOUT_S, or RECORDER_WAIT_S when recorders are awaited; giving way is logged."""
     pacer, run, clock = paced(rtf=0.0, cost_ns=MS)
     run.connected = False
-    clock.advance(MATCH_TIMEOUT_S * NANOSECONDS - 1)
+    run.awaits_recorders = awaits_recorders
+    bound_s = RECORDER_WAIT_S if awaits_recorders else MATCH_TIMEOUT_S
+    clock.advance(bound_s * NANOSECONDS - 1)
     pacer.run_batch()
-    assert not run.published and not pacer.may_tick()
+    assert not run.published and not pacer.may_tick() and run.settled == 0
+    assert not run.warnings
     clock.advance(1)
     pacer.run_batch()
-    assert run.published  # given up waiting: it goes on
-    # A resumption waits again, and goes as soon as they connect.
+    assert run.published and run.settled == 1  # given up waiting: it goes on
+    assert len(run.warnings) == 1 and f'{bound_s:g} s' in run.warnings[0]
+    # A resumption waits again, and goes as soon as they connect, with no warning.
     pacer.set_paused(True, 0)
     pacer.set_paused(False, 0)
     count = len(run.published)
@@ -288,7 +300,7 @@ def test_the_first_tick_waits_for_the_subscribers_at_most_the_match_timeout():
     assert len(run.published) == count
     run.connected = True
     pacer.run_batch()
-    assert len(run.published) > count
+    assert len(run.published) > count and run.settled == 2 and len(run.warnings) == 1
 
 
 @settings(max_examples=300, deadline=None)

@@ -86,9 +86,10 @@ class StandIn:
         self.statuses_published = 0
 
     def wait_for_recorder(self) -> None:
-        """Wait until the recorder subscribed to both topics."""
+        """Wait until the recorder subscribed to both topics and says it is ready."""
         self.probe.spin_until(lambda: self.clock.get_subscription_count() > 0
-                              and self.diagnostics.get_subscription_count() > 0,
+                              and self.diagnostics.get_subscription_count() > 0
+                              and self.node.count_publishers(PROGRESS_TOPIC) > 0,
                               timeout_s=30.0, what='the recorder')
 
     def tick(self, stamp: int) -> None:

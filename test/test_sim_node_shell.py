@@ -10,7 +10,7 @@ state and what its publishers really are (the ROS graph), not text it printed.
 import json
 import math
 import threading
-from typing import Iterator
+import time
 
 from herald_sim.config import ConfigError
 from herald_sim.config.resources import config_dir, scenario_path
@@ -19,6 +19,7 @@ from herald_sim.ros import node_main, sim_node
 from herald_sim.ros.messages import status_values
 from herald_sim.ros.sim_node import (
     HELP, PARAMETERS, REBUILD_PARAMETERS, SimNode, spin, wait_for_kernel)
+from herald_sim.runtime.pacer import RECORDER_WAIT_S
 from herald_sim.runtime.timeline import NANOSECONDS
 from nav_msgs.msg import Odometry
 import pytest
@@ -52,17 +53,6 @@ class FakeClock:
 
 FREE = 100_000
 """Step of the fake clock of free-running tests: a batch ends after about 100 readings."""
-
-
-@pytest.fixture
-def context(domain_id: int) -> Iterator[rclpy.Context]:
-    """Return an rclpy context of the test's private domain (shut down after)."""
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=domain_id)
-    try:
-        yield context
-    finally:
-        rclpy.shutdown(context=context)
 
 
 @pytest.fixture
@@ -161,7 +151,7 @@ def test_a_change_reloads_the_scenario_exactly_when_its_description_says_so(make
                   'rate_hz': 25.0, 'substeps': 2, 'integrator': 'pade',
                   'real_time_factor': 3.0, 'odom_frame': 'world',
                   'footprint_frame': 'ship_footprint', 'base_frame': 'ship',
-                  'pause_at_s': 2.0}
+                  'pause_at_s': 2.0, 'wait_for_recorders': 1}
     writable = {name for name, (_, d) in PARAMETERS.items() if not d.read_only}
     assert set(new_values) == writable
     for name, value in new_values.items():
@@ -301,6 +291,42 @@ def test_progress_reports_of_this_run_hold_the_ticks(make_node, monkeypatch):
     assert node.pacer.written_tick == 10
     node.pacer.run_batch()
     assert node.loop.tick == 10 + PACING_WINDOW_TICKS + 1
+
+
+def test_the_run_waits_for_the_recorders_the_player_names_then_forgets_them(
+        make_node, context):
+    """wait_for_recorders holds the first tick until a recorder subscribes every topic."""
+    node, clock, _ = started(make_node, start_paused=True, real_time_factor=0.0)
+    node.set_parameters([Parameter('wait_for_recorders', value=1)])
+    node._on_pause(SetBool.Request(data=False), SetBool.Response())
+    node.pacer.run_batch()
+    assert node.loop.next_tick == 0  # nobody records yet
+    recorder = rclpy.create_node('recorder', context=context)
+    try:
+        for publisher in node._own_publishers():
+            recorder.create_subscription(publisher.msg_type, publisher.topic_name,
+                                         lambda _: None, 10)
+        recorder.create_publisher(Clock, node._progress.topic_name, 10)
+        deadline = time.monotonic() + 30.0  # the graph and DDS match them: a condition
+        while not node.loop.next_tick and time.monotonic() < deadline:
+            node.pacer.run_batch()
+            time.sleep(0.005)
+        assert node.loop.next_tick > 0 and not node.pacer.paused
+        assert node.subscribers_connected()
+        assert node.get_parameter('wait_for_recorders').value == 0
+    finally:
+        recorder.destroy_node()
+
+
+def test_a_wait_for_recorders_that_never_come_gives_way_after_its_bound(make_node):
+    node, clock, _ = started(make_node, start_paused=True, real_time_factor=0.0)
+    node.set_parameters([Parameter('wait_for_recorders', value=2)])
+    node._on_pause(SetBool.Request(data=False), SetBool.Response())
+    node.pacer.run_batch()
+    assert node.loop.next_tick == 0
+    clock.ns += round(RECORDER_WAIT_S * NANOSECONDS)
+    node.pacer.run_batch()
+    assert node.loop.next_tick > 0 and node.get_parameter('wait_for_recorders').value == 0
 
 
 # ---------------------------------------------------------------- statuses and statistics

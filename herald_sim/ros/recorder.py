@@ -15,6 +15,10 @@ by logger name), and /tf: the simulator's own where tf2_msgs exists (a real Jazz
 install, where sim_node publishes it), else derived from odom by the bag writer; never
 both.
 
+Once DDS has matched each of its subscriptions to the simulator's publishers it creates
+its recorder/progress publisher: the sign that it is ready, which the player and the
+simulator wait for before the run's first tick.
+
 This node is the shell: it takes messages in batches through a wait set, with their
 DDS message info, and hands them to ``herald_sim.bags.recording.Recording``, which
 decides their order, their log times (sim time), which diagnostics are written, what
@@ -66,6 +70,7 @@ from herald_sim.runtime.timeline import NANOSECONDS
 from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.publisher import Publisher
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.subscription import Subscription
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability
@@ -138,8 +143,9 @@ def subscription_qos(offered: List[QoSProfile]) -> QoSProfile:
 class Recorder(Node):
     """The bag recorder node (see the module docstring): ROS wiring around ``Recording``."""
 
-    def __init__(self) -> None:
-        super().__init__('recorder')
+    def __init__(self, **node_options) -> None:
+        """Declare and check the parameters, claim ``output``; ``node_options`` go to Node."""
+        super().__init__('recorder', **node_options)
         self.params = declare_parameters(self, PARAMETERS)
         if not self.params['output']:
             raise parameter_error('recorder', 'output', 'required: the bag directory to create')
@@ -174,8 +180,10 @@ class Recorder(Node):
         """The decisions (created by ``start``)."""
         self.subscriptions_by_topic: List[Tuple[str, Subscription]] = []
         """(topic, subscription), the diagnostics first."""
-        self._progress = self.create_publisher(Clock, PROGRESS_TOPIC, rclpy_qos(PROGRESS_QOS))
+        self._progress: Optional[Publisher] = None
+        """recorder/progress, created once the recorder is ready (``announce_when_ready``)."""
         self._progress_msg = Clock()
+        self._started_at = 0.0
         self._handles = ExitStack()
         self._wait: Optional[SubscriptionWait] = None
 
@@ -273,6 +281,35 @@ class Recorder(Node):
             scenario_data=self.custom_data)
         self.get_logger().info(f'recording {len(types)} topics into {self.output}'
                                + (f', and {TF_TOPIC} from odom' if tf_from else ''))
+        self._started_at = time.monotonic()
+
+    def ready(self) -> bool:
+        """
+        Whether DDS has matched each subscription to every publisher the graph shows.
+
+        The simulator's topics only (the player's events are latched, /rosout is not
+        waited for): a sample sent before the subscription matched its publisher would
+        be lost, the first tick's among them.
+        """
+        return all(subscription.get_publisher_count() >= max(1, self.count_publishers(topic))
+                   for topic, subscription in self.subscriptions_by_topic
+                   if topic not in self.late_topics)
+
+    def announce_when_ready(self) -> None:
+        """
+        Create recorder/progress once ``ready`` (at most ``discovery_timeout_s`` after the start).
+
+        Its publisher is the sign the player and the simulator wait for before the first
+        tick (the player's ``wait_for_recorder``, the simulator's ``wait_for_recorders``).
+        """
+        waited_s = time.monotonic() - self._started_at
+        if not self.ready():
+            if waited_s < self.params['discovery_timeout_s']:
+                return
+            self.get_logger().warning(
+                f'not every subscription matched its publishers in {waited_s:.0f} s: '
+                'recording anyway (the first messages may be missing)')
+        self._progress = self.create_publisher(Clock, PROGRESS_TOPIC, rclpy_qos(PROGRESS_QOS))
 
     # ---------------------------------------------------------------- taking messages
 
@@ -305,8 +342,10 @@ class Recorder(Node):
         self.wait(SPIN_S)
         self.drain()
         self.recording.release()
+        if self._progress is None:
+            self.announce_when_ready()
         progress_ns = self.recording.progress_due()
-        if progress_ns is not None:
+        if progress_ns is not None and self._progress is not None:
             self._progress_msg.clock.sec, self._progress_msg.clock.nanosec = divmod(
                 progress_ns, NANOSECONDS)
             self._progress.publish(self._progress_msg)
@@ -398,7 +437,8 @@ HELP = NodeHelp(
             "a player: the end of the simulator's run), SIGINT / SIGTERM, a new run (a "
             'reset, a reload, a second simulator), a dead simulator or a player gone.',
     parameters=PARAMETERS,
-    publishes=[(PROGRESS_TOPIC, 'rosgraph_msgs/msg/Clock', 'the newest sim time written')],
+    publishes=[(PROGRESS_TOPIC, 'rosgraph_msgs/msg/Clock',
+                'the newest sim time written (from when every subscription is matched: ready)')],
     subscribes=[('every topic of the topics parameter', 'as offered', 'keep all')],
     notes=['without a player (sim_node alone, your own controller) it records the '
            "simulator's run until Ctrl-C, the run's end (capsize, end time) or a reset",

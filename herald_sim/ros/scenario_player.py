@@ -9,7 +9,10 @@ tick published: ``sim_node`` started with ``start_paused`` and the same scenario
 ``herald-sim replay`` and the launch file do), it plays that run; otherwise it sets
 the simulator's ``scenario`` and ``overrides`` (atomically), which starts a new run,
 paused at t = 0.  Then, if ``wait_for_recorder``, it waits until another node
-subscribes to every one of ``recorder_topics`` (at most ``timeout_s``), and plays the
+subscribes to every one of ``recorder_topics`` and a recorder says it is ready (it
+publishes recorder/progress once its subscriptions are matched), at most ``timeout_s``;
+the first resumption then asks the simulator to wait for those recorders too
+(``wait_for_recorders``: its graph may show them later than the player's), and plays the
 timeline as the offline runner does (``herald_sim.runtime.offline.play``, through the
 same ``Timeline``): the entries at t = 0 before the first tick, then the simulator is
 resumed with its ``pause_at_s`` set to the next entry's time, and the entry's rudder
@@ -44,7 +47,7 @@ from herald_sim.interface.exit_codes import ExitCode
 from herald_sim.interface.frames import ros_rudder_from_model
 from herald_sim.interface.topics import (
     CLOCK_TOPIC, COMMAND_QOS, COMPILING, COMPILING_FRESH_S, DIAGNOSTICS_QOS, EVENT_LOG_PREFIX,
-    EVENTS_QOS, EVENTS_TOPIC, published_counts, RECORDED_TOPICS, RUDDER_CMD_TOPIC,
+    EVENTS_QOS, EVENTS_TOPIC, PROGRESS_TOPIC, published_counts, RECORDED_TOPICS, RUDDER_CMD_TOPIC,
     STATUS_SUBSCRIPTION_QOS, STATUS_TOPIC, StatusKey, THROTTLE_CMD_TOPIC)
 from herald_sim.model.simulation import Command
 from herald_sim.ros.messages import player_status_message, stamp_ns_of, status_name
@@ -74,6 +77,10 @@ DELIVERY_TIMEOUT_S = 5.0
 STOP_CALL_TIMEOUT_S = 1.0
 """On a stop signal: the longest wait for the simulator's pause, and for the delivery of
 the 'aborted' event (launch escalates to SIGTERM after 5 s)."""
+FOREIGN_RECORDER_GRACE_S = 10.0
+"""How long after a node subscribed to every recorder topic the player waits for it to say
+it is ready (a herald recorder does, on recorder/progress); a recorder of another kind
+(``ros2 bag record``) never does, and is taken then."""
 Status = Tuple[int, Dict[str, str]]
 """A status of the simulator: its header stamp (ns) and its values."""
 
@@ -88,8 +95,8 @@ PARAMETERS = {
                 'is taken as the same double',
         floating_point_range=[FloatingPointRange(from_value=0.1, to_value=86400.0)])),
     'wait_for_recorder': (False, read_once(
-        BOOL, 'start once another node subscribes to every recorder_topics (fails after '
-              'timeout_s without one)')),
+        BOOL, 'start once another node subscribes to every recorder_topics and, if it is '
+              'a herald recorder, says it is ready (fails after timeout_s without one)')),
     'recorder_topics': (RECORDED_TOPICS, read_once(STRINGS, 'topics the recorder must take')),
 }
 
@@ -154,6 +161,9 @@ class ScenarioPlayer(Node):
         """The player's messages of this run, as its status reports them."""
         self.compiling_at: Optional[float] = None
         """When the simulator last reported that it compiles the kernel (monotonic s)."""
+        self.progress_topic = self.resolve_topic_name(PROGRESS_TOPIC)
+        self.awaited_recorders = 0
+        """Recorders the simulator's next resumption waits for (the ready ones seen)."""
 
     # ---------------------------------------------------------------- helpers
 
@@ -233,6 +243,10 @@ class ScenarioPlayer(Node):
         return any((info.node_name, info.node_namespace) != me
                    for info in self.get_subscriptions_info_by_topic(topic))
 
+    def _ready_recorders(self) -> int:
+        """Return how many recorders are ready: publishers of recorder/progress."""
+        return self.count_publishers(self.progress_topic)
+
     def _own_publishers_matched(self) -> bool:
         """
         Whether every subscriber the graph shows on the player's topics is matched.
@@ -277,9 +291,18 @@ class ScenarioPlayer(Node):
             topics = [self.resolve_topic_name(t) for t in self.params['recorder_topics']]
             self.get_logger().info('waiting for a recorder (at most '
                                    f'{self.timeout_s:g} s)')
-            self._wait(lambda: all(self._has_foreign_subscriber(t) for t in topics)
-                       and self._own_publishers_matched(),
-                       'a recorder subscribed to ' + ', '.join(topics), stop)
+            subscribed_at: List[float] = []
+
+            def recorder_ready() -> bool:
+                if not (all(self._has_foreign_subscriber(t) for t in topics)
+                        and self._own_publishers_matched()):
+                    return False
+                subscribed_at[:] = subscribed_at or [time.monotonic()]
+                return self._ready_recorders() > 0 or \
+                    time.monotonic() - subscribed_at[0] > FOREIGN_RECORDER_GRACE_S
+
+            self._wait(recorder_ready, 'a recorder subscribed to ' + ', '.join(topics), stop)
+            self.awaited_recorders = self._ready_recorders()
 
     def _fresh(self, status: Dict[str, str]) -> bool:
         """Whether the simulator holds this scenario in a run with no tick yet."""
@@ -338,11 +361,15 @@ class ScenarioPlayer(Node):
     def _resume_until(self, gate_ns: Optional[int], stop: StopRequest) -> Status:
         """Unpause the simulator until it pauses at ``gate_ns`` or the run is over."""
         gate_s = -1.0 if gate_ns is None else gate_ns / NANOSECONDS
-        request = SetParameters.Request(parameters=[
-            Parameter('pause_at_s', value=gate_s).to_parameter_msg()])
-        result = self._call(self.parameters_client, request, 'set pause_at_s').results[0]
-        if not result.successful:
-            raise NodeError(f'the simulator rejected pause_at_s: {result.reason}')
+        parameters = [Parameter('pause_at_s', value=gate_s)]
+        if self.awaited_recorders:  # the first resumption: the recorders take its first tick
+            parameters.append(Parameter('wait_for_recorders', value=self.awaited_recorders))
+            self.awaited_recorders = 0
+        request = SetParameters.Request(parameters=[p.to_parameter_msg() for p in parameters])
+        for result in self._call(self.parameters_client, request,
+                                 'set pause_at_s').results:
+            if not result.successful:
+                raise NodeError(f'the simulator rejected pause_at_s: {result.reason}')
         self.statuses.clear()
         self._pause(False)
         last_status = time.monotonic()

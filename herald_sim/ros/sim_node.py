@@ -30,7 +30,10 @@ recorder/progress by a recorder (a tick that would waits, unless the recorder ha
 reported nothing for a second): DDS drops samples when a receiver falls behind and
 cannot resend them once the history has moved on, so the recorder sets the pace and
 the real-time factor is what the whole chain sustains (the pace is
-``herald_sim.runtime.pacer.Pacer``, this node its run).  Commands are checked in
+``herald_sim.runtime.pacer.Pacer``, this node its run).  The first tick of a start or a
+resumption waits until every subscriber the graph shows is matched, and, when the
+player has set ``wait_for_recorders``, until that many recorders are: a recorder takes
+the run from its first tick.  Commands are checked in
 constant time; bad ones are counted in the diagnostics and logged at most once per
 second per topic.
 """
@@ -63,7 +66,7 @@ from herald_sim.ros.node_main import (
 from herald_sim.ros.qos import rclpy_qos
 from herald_sim.ros.rclpy_compat import NamedRejectionsNode
 from herald_sim.runtime.loop import ENDED, GATE, RunLoop, Sink
-from herald_sim.runtime.pacer import Pacer
+from herald_sim.runtime.pacer import Pacer, RECORDER_WAIT_S
 from herald_sim.runtime.timeline import NANOSECONDS, to_ns
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import (
@@ -94,6 +97,7 @@ WARN_PERIOD_S = 1.0
 """A warning about bad commands is logged at most once per second per topic."""
 MAX_NAME_CHARS = 256
 """Longest frame id."""
+MAX_AWAITED_RECORDERS = 16
 RELOADS = ' Changing it reloads the scenario: a new run from t = 0.'
 APPLIES_LIVE = ' Applies live.'
 DEFAULT_SCENARIO = 'free_sailing'
@@ -180,6 +184,13 @@ PARAMETERS = _say_when_applied({
         'pause once at the first tick at or after this time from the start of the run, '
         'after its clock and before its state, so that commands sent while paused act from '
         'exactly that tick; it then returns to -1 (never).', -1.0, 1e6)),
+    'wait_for_recorders': (0, ParameterDescriptor(
+        type=ParameterType.PARAMETER_INTEGER,
+        description='the next start or resumption waits (at most '
+                    f'{RECORDER_WAIT_S:g} s of wall time) until this many recorders (publishers '
+                    'of recorder/progress) subscribe every topic, each matched; it then '
+                    'returns to 0 (the player sets it with wait_for_recorder).',
+        integer_range=[IntegerRange(from_value=0, to_value=MAX_AWAITED_RECORDERS, step=1)])),
     'start_paused': (False, ParameterDescriptor(
         type=ParameterType.PARAMETER_BOOL, read_only=True,
         description='start paused: only the diagnostics at t = 0 until pause is called '
@@ -206,6 +217,7 @@ class SimSettings:
     footprint_frame: str
     base_frame: str
     pause_at_s: float
+    wait_for_recorders: int
 
     def check(self) -> None:
         """Raise a ConfigError naming the first setting that cannot work."""
@@ -593,18 +605,31 @@ class SimNode(NamedRejectionsNode, Sink):
         """Return how many recorders publish their progress."""
         return self._progress.get_publisher_count()
 
+    @property
+    def awaits_recorders(self) -> bool:
+        """Whether the player named recorders to wait for (``wait_for_recorders``)."""
+        return self.settings.wait_for_recorders > 0
+
+    def subscribers_settled(self) -> None:
+        """End the wait: ``wait_for_recorders`` returns to 0 (it held one start)."""
+        if self.settings.wait_for_recorders:
+            self.set_parameters([Parameter('wait_for_recorders', value=0)])
+
     def subscribers_connected(self) -> bool:
         """
         Whether every recorder subscribes to every stream topic, each subscriber matched.
 
-        Every recorder (a publisher of recorder/progress) must subscribe to every topic
-        of the node, and every subscription the ROS graph shows there must be matched by
-        DDS (the graph and DDS learn of a new subscriber separately).
+        Every recorder (a publisher of recorder/progress), at least
+        ``wait_for_recorders`` of them, must subscribe to every topic of the node, and
+        every subscription the ROS graph shows there must be matched by DDS (the graph and
+        DDS learn of a new subscriber separately).
         """
         def nodes(infos) -> set:
             return {(info.node_name, info.node_namespace) for info in infos}
 
         recorders = nodes(self.get_publishers_info_by_topic(self._progress.topic_name))
+        if len(recorders) < self.settings.wait_for_recorders:
+            return False
         for publisher in self._own_publishers():
             subscribers = self.get_subscriptions_info_by_topic(publisher.topic_name)
             if publisher.get_subscription_count() < len(subscribers) or \

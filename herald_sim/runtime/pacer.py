@@ -11,7 +11,8 @@ a period (and ``MIN_TIMER_PERIOD_S``) late; it gives the executor back after
 ``FREE_RUN_BATCH_S``.  Either way no tick goes while a recorder that reports its progress
 is more than a pacing window behind (unless it has been silent for ``PACING_STALL_S``),
 nor, after a start or a resumption, before the subscribers are connected (at most
-``MATCH_TIMEOUT_S``).  The pacer also keeps the run's wall-clock figures: running time,
+``MATCH_TIMEOUT_S``, or ``RECORDER_WAIT_S`` when the run awaits recorders; a wait that
+gives way says so).  The pacer also keeps the run's wall-clock figures: running time,
 time spent ticking, lateness and the measured real-time factor.
 
 No ROS here: the run and the graph it publishes into are a ``PacedRun``, the clock a
@@ -37,6 +38,8 @@ PACING_STALL_S = 1.0
 """A recorder silent this long while the simulator waits for it no longer holds it."""
 MATCH_TIMEOUT_S = 2.0
 """Longest wait of a run's first tick (and of a resumption) for subscribers to connect."""
+RECORDER_WAIT_S = 30.0
+"""The same wait when the run awaits recorders (the player saw them: they must connect)."""
 MIN_TIMER_PERIOD_S = 0.001
 """The wall-clock timer fires at most this often; faster paces run several ticks a call."""
 CATCH_UP_BATCH_S = 0.02
@@ -69,6 +72,13 @@ class PacedRun(Protocol):
 
     def subscribers_connected(self) -> bool:
         """Whether every subscriber of the run's topics is connected (recorders included)."""
+
+    @property
+    def awaits_recorders(self) -> bool:
+        """Whether recorders the run must wait for are named (the longer bound applies)."""
+
+    def subscribers_settled(self) -> None:
+        """Note that the wait for the subscribers is over (connected, or given way)."""
 
     def recorder_count(self) -> int:
         """Return how many recorders report their progress."""
@@ -121,8 +131,9 @@ class Pacer:
         """When the last progress report of this run came (monotonic ns)."""
         self._waiting_since_ns = 0
         """Since when the run waits for a recorder (0: not waiting)."""
-        self._matching_until_ns = now_ns + round(MATCH_TIMEOUT_S * NANOSECONDS)
-        """Until when the next tick waits for the subscribers to be matched (0: it does not)."""
+        self._matching_since_ns: Optional[int] = now_ns
+        """Since when the next tick waits for the subscribers to be matched (None: it does
+        not)."""
 
     def set_pace(self, rate_hz: float, real_time_factor: float) -> None:
         """Take a new pace (call ``anchor`` once the timer of ``timer_period_s`` exists)."""
@@ -157,7 +168,7 @@ class Pacer:
         else:
             self._running_since_ns = now_ns
             self._rtf_reference = (stamp_ns, now_ns)
-            self._matching_until_ns = now_ns + round(MATCH_TIMEOUT_S * NANOSECONDS)
+            self._matching_since_ns = now_ns
             self.anchor()
         self.paused = paused
 
@@ -203,16 +214,21 @@ class Pacer:
         """
         Whether a tick may go now: every subscriber is connected, and no recorder is behind.
 
-        After a start or a resumption the first tick waits (at most ``MATCH_TIMEOUT_S``)
-        until the run's subscribers are connected: the ROS graph and DDS learn of a new
-        subscriber separately, and a volatile sample sent before DDS connects it never
-        reaches it (a recorder would miss the first ticks).
+        After a start or a resumption the first tick waits until the run's subscribers
+        are connected: the ROS graph and DDS learn of a new subscriber separately, and a
+        volatile sample sent before DDS connects it never reaches it (a recorder would
+        miss the first ticks).  The wait is bounded (``MATCH_TIMEOUT_S``, or
+        ``RECORDER_WAIT_S`` for awaited recorders) and logged when it gives way.
         """
-        if self._matching_until_ns:
-            if self.now_ns() < self._matching_until_ns and \
-                    not self.run.subscribers_connected():
-                return False
-            self._matching_until_ns = 0
+        if self._matching_since_ns is not None:
+            if not self.run.subscribers_connected():
+                limit_s = RECORDER_WAIT_S if self.run.awaits_recorders else MATCH_TIMEOUT_S
+                if self.now_ns() - self._matching_since_ns < limit_s * NANOSECONDS:
+                    return False
+                self.run.warn(f'subscribers not connected after {limit_s:g} s: going on '
+                              '(a late subscriber misses the first messages)')
+            self._matching_since_ns = None
+            self.run.subscribers_settled()
         return self._recorder_close_enough()
 
     def recorder_wrote(self, tick: int) -> None:
