@@ -160,8 +160,8 @@ def test_a_ready_recorder_takes_the_run_from_its_first_tick_to_its_end(built, tm
     assert {topic: counts.get(topic, 0) for topic in sim.published} == sim.published
 
 
-def test_a_stop_closes_a_complete_bag_and_an_error_an_incomplete_one(built, tmp_path,
-                                                                      monkeypatch):
+def test_a_stop_closes_a_complete_bag_and_an_error_an_incomplete_one(
+        built, tmp_path, monkeypatch):
     """_record: SIGINT before any tick closes the bag (exit 0); a dead simulator exits 1."""
     simulator(built)
     rec = recorder(built, tmp_path)
@@ -198,8 +198,8 @@ def test_a_write_error_keeps_what_it_can_and_says_how_much(built, tmp_path, monk
 
 # ---------------------------------------------------------------- discovery and parameters
 
-def test_discovery_names_what_is_missing_a_second_clock_and_two_types(built, tmp_path,
-                                                                     context, domain_id):
+def test_discovery_names_what_is_missing_a_second_clock_and_two_types(
+        built, tmp_path, context, domain_id):
     """Each refusal before recording; the second publishers are of another participant."""
     rec = recorder(built, tmp_path, discovery_timeout_s=0.2)
     with pytest.raises(NodeError, match=r'no publisher of .*/clock.* found in 0.2 s'):
