@@ -164,6 +164,8 @@ class ScenarioPlayer(Node):
         self.progress_topic = self.resolve_topic_name(PROGRESS_TOPIC)
         self.awaited_recorders = 0
         """Recorders the simulator's next resumption waits for (the ready ones seen)."""
+        self._recorder_subscribed_at: Optional[float] = None
+        """Since when (monotonic s) a recorder subscribes to every recorder topic."""
 
     # ---------------------------------------------------------------- helpers
 
@@ -243,6 +245,23 @@ class ScenarioPlayer(Node):
         return any((info.node_name, info.node_namespace) != me
                    for info in self.get_subscriptions_info_by_topic(topic))
 
+    def _recorder_ready(self, topics: List[str]) -> bool:
+        """
+        Whether a recorder subscribes to every one of ``topics`` and is ready.
+
+        Ready: matched to the player's publishers, and, for a herald recorder, publishing
+        recorder/progress; a node that subscribes but never says so (``ros2 bag record``)
+        is taken ``FOREIGN_RECORDER_GRACE_S`` after it subscribed.
+        """
+        if not (all(self._has_foreign_subscriber(t) for t in topics)
+                and self._own_publishers_matched()):
+            self._recorder_subscribed_at = None
+            return False
+        if self._recorder_subscribed_at is None:
+            self._recorder_subscribed_at = time.monotonic()
+        return self._ready_recorders() > 0 or \
+            time.monotonic() - self._recorder_subscribed_at > FOREIGN_RECORDER_GRACE_S
+
     def _ready_recorders(self) -> int:
         """Return how many recorders are ready: publishers of recorder/progress."""
         return self.count_publishers(self.progress_topic)
@@ -291,17 +310,8 @@ class ScenarioPlayer(Node):
             topics = [self.resolve_topic_name(t) for t in self.params['recorder_topics']]
             self.get_logger().info('waiting for a recorder (at most '
                                    f'{self.timeout_s:g} s)')
-            subscribed_at: List[float] = []
-
-            def recorder_ready() -> bool:
-                if not (all(self._has_foreign_subscriber(t) for t in topics)
-                        and self._own_publishers_matched()):
-                    return False
-                subscribed_at[:] = subscribed_at or [time.monotonic()]
-                return self._ready_recorders() > 0 or \
-                    time.monotonic() - subscribed_at[0] > FOREIGN_RECORDER_GRACE_S
-
-            self._wait(recorder_ready, 'a recorder subscribed to ' + ', '.join(topics), stop)
+            self._wait(lambda: self._recorder_ready(topics),
+                       'a recorder subscribed to ' + ', '.join(topics), stop)
             self.awaited_recorders = self._ready_recorders()
 
     def _fresh(self, status: Dict[str, str]) -> bool:
