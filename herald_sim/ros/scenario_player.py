@@ -376,10 +376,10 @@ class ScenarioPlayer(Node):
             parameters.append(Parameter('wait_for_recorders', value=self.awaited_recorders))
             self.awaited_recorders = 0
         request = SetParameters.Request(parameters=[p.to_parameter_msg() for p in parameters])
-        for result in self._call(self.parameters_client, request,
-                                 'set pause_at_s').results:
+        results = self._call(self.parameters_client, request, 'set pause_at_s').results
+        for parameter, result in zip(parameters, results):
             if not result.successful:
-                raise NodeError(f'the simulator rejected pause_at_s: {result.reason}')
+                raise NodeError(f'the simulator rejected {parameter.name}: {result.reason}')
         self.statuses.clear()
         self._pause(False)
         last_status = time.monotonic()
