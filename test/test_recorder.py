@@ -329,14 +329,16 @@ def assert_whole_ticks(messages: dict, joined_late: bool = False) -> list:
     Assert the bag holds whole ticks of one run, one after the other; return stamps.
 
     ``joined_late``: the recorder joined a running simulator, so each topic begins when
-    its subscription matched; the ticks are whole from the first odom on.
+    its subscription matched (the simulator goes on meanwhile: a recorder paces it only
+    once it is ready, every subscription matched); the ticks are whole from the first
+    odom on, which is one of the ticks recorded.
     """
     stamps = clock_stamps(messages)
     assert len(stamps) > 20
     assert all(b - a == TICK_NS for a, b in zip(stamps, stamps[1:]))
     odom = [stamp_ns(msg.header.stamp) for _, msg in messages['/odom']]
     if joined_late:
-        assert stamps[0] <= odom[0] < stamps[0] + NS
+        assert odom[0] in stamps
         stamps = [stamp for stamp in stamps if stamp >= odom[0]]
     assert odom == stamps or odom == stamps[:-1]  # the last tick may be cut after its clock
     return stamps
