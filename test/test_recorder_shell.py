@@ -238,7 +238,7 @@ def test_discovery_names_what_is_missing_a_second_clock_and_two_types(
 def test_bad_parameters_name_their_key(built, tmp_path, parameters, key):
     with pytest.raises(ConfigError, match=key):
         recorder(built, tmp_path, **parameters)
-    assert not (tmp_path / 'bag').exists() or parameters.get('output') is not None
+    assert not (tmp_path / 'bag').exists()  # refused before the output is claimed
 
 
 def test_an_existing_output_is_refused_before_discovery(built, tmp_path):
