@@ -34,8 +34,15 @@ every 1 ms halved the free-running rate.  A batch also ends as soon as a recorde
 a pacing window behind, so commands, services and the recorder's progress are served at
 least every 10 ms.
 """
-PACING_STALL_S = 1.0
-"""A recorder silent this long while the simulator waits for it no longer holds it."""
+PACING_STALL_S = 10.0
+"""
+A recorder silent this long while the simulator waits for it no longer holds it.
+
+Long enough for a live recorder starved of CPU (a load of 5-7 on 2 cores left one
+silent for over a second, and the ticks sent past the window then overflowed the
+transport and lost a latched diagnostics message); short enough that a killed one,
+which the graph shows until its DDS lease (20 s) expires, does not hold a run for long.
+"""
 MATCH_TIMEOUT_S = 2.0
 """Longest wait of a run's first tick (and of a resumption) for subscribers to connect."""
 RECORDER_WAIT_S = 30.0
