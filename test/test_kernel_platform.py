@@ -11,6 +11,8 @@ The compiled kernel on its platform: plain Python, a read-only install, its opti
   directory, where a second process finds it; with that blocked too the kernel is
   compiled without a cache, with one warning.
 * The kernel's integer codes cover exactly the options' choices and the integrators.
+* The functions of the per-step path are inlined into the run loop (numba's
+  ``forceinline``, pinned by what it does, not by numba's version).
 """
 
 import os
@@ -175,3 +177,35 @@ def test_compile_kernel_leaves_nothing_for_a_run_to_compile():
                             text=True, timeout=600, cwd=REPO)
     assert result.returncode == 0, result.stderr[-2000:]
     assert result.stdout.split() == ['[]', '1']  # one option set, compiled before
+
+
+INLINED_CALLS = """
+import re
+from herald_sim.model import jit, kernel
+jit.NUMBA.config.CACHE_DIR = {cache!r}
+from herald_sim.config import load_scenario
+from herald_sim.sweep import batch
+packed = batch.pack([load_scenario('run02')], batch.Settings())
+batch.run_packed(packed)
+compiled, _ = packed.option_sets[0]
+llvm = next(iter(compiled.run_case.inspect_llvm().values()))
+own = re.search(r'define [^\\n]*run_case__options[^\\n]*\\n(.*?)\\n}}\\n', llvm, re.S).group(1)
+callees = re.findall(r'call [^@\\n]*@"?_ZN10herald_sim5model6kernel\\d+(\\w+?)__options', own)
+print(' '.join(sorted(set(callees) & kernel.INLINED)))
+print(own.count('call '))
+"""
+
+
+def test_the_run_loop_calls_none_of_the_inlined_functions(tmp_path):
+    """
+    The compiled run loop (``run_case``, compiled afresh) calls none of ``INLINED``.
+
+    numba's ``forceinline`` (``jit.INLINE_OPTIONS``) must still inline: an upgrade that
+    ignored the option would slow every run by a fifth without an error.
+    """
+    result = subprocess.run([sys.executable, '-c', INLINED_CALLS.format(cache=str(tmp_path))],
+                            capture_output=True, text=True, timeout=600, cwd=REPO)
+    assert result.returncode == 0, result.stderr[-2000:]
+    called, calls = result.stdout.split('\n')[:2]
+    assert called == ''
+    assert int(calls) > 0  # the regular expression found the run loop's own body

@@ -7,7 +7,12 @@ keep the order written; a division by zero gives inf or NaN, as IEEE and numpy's
 scalars do, which the run loop reports as a non-finite state, instead of a check and
 an exception path on every division: without those paths numba also drops the
 reference counting of the arrays the right-hand side is given);
-``compiled_parallel`` adds ``parallel=True`` for loops over ``prange``.
+``compiled_parallel`` adds ``parallel=True`` for loops over ``prange``;
+``compiled(func, inline=True)`` adds numba's ``forceinline`` (``INLINE_OPTIONS``), for the
+functions of the per-step path: LLVM then inlines them into their callers, so that the
+status a numba function returns (an exception could be raised) is known to be 0 and
+the reference counts of the arrays a call passes on are not taken and dropped on every
+step (a quarter of a step's time, measured with ``perf`` in the compiled code).
 
 The cache.  numba writes it beside the module (``__pycache__``), else under the user's
 cache directory, else, unless ``NUMBA_CACHE_DIR`` is set, fails to decorate the function
@@ -26,7 +31,7 @@ from contextlib import contextmanager
 import os
 from pathlib import Path
 import tempfile
-from typing import Any, Callable, cast, Iterator, TypeVar
+from typing import Any, Callable, cast, Dict, Iterator, TypeVar
 import warnings
 
 NUMBA: Any
@@ -44,19 +49,26 @@ FALLBACK_CACHE_DIR = Path(tempfile.gettempdir()) / f'herald_sim-numba-{os.getuid
 
 OPTIONS = {'error_model': 'numpy'}
 """numba's options of every kernel function (besides the cache and ``parallel``)."""
+INLINE_OPTIONS = {'forceinline': True}
+"""numba's option that marks a function always-inline in LLVM (``compiled(inline=True)``;
+``test_kernel_platform.py`` checks that it still inlines)."""
 
 prange: Any = range if NUMBA is None else NUMBA.prange
 """``range`` that a ``compiled_parallel`` function runs on all threads."""
 
 
-def compiled(func: F) -> F:
-    """Return ``func`` compiled with numba and cached (``func`` itself without numba)."""
-    return _decorate(func, parallel=False)
+def compiled(func: F, inline: bool = False) -> F:
+    """
+    Return ``func`` compiled with numba and cached (``func`` itself without numba).
+
+    ``inline``: LLVM inlines it into every compiled caller (``INLINE_OPTIONS``).
+    """
+    return _decorate(func, parallel=False, options=INLINE_OPTIONS if inline else {})
 
 
 def compiled_parallel(func: F) -> F:
     """Return ``func`` compiled with numba for its ``prange`` loops, and cached."""
-    return _decorate(func, parallel=True)
+    return _decorate(func, parallel=True, options={})
 
 
 def jit_enabled() -> bool:
@@ -99,18 +111,19 @@ _CACHE_STATE = {'cache': True}
 """False once no cache location worked: later functions compile without one."""
 
 
-def _decorate(func: F, parallel: bool) -> F:
+def _decorate(func: F, parallel: bool, options: Dict[str, Any]) -> F:
     if NUMBA is None:
         return func
+    options = {**OPTIONS, 'parallel': parallel, **options}
     if _CACHE_STATE['cache']:
         try:
-            return cast(F, NUMBA.njit(cache=True, parallel=parallel, **OPTIONS)(func))
+            return cast(F, NUMBA.njit(cache=True, **options)(func))
         except RuntimeError:  # no writable cache location beside the module nor for the user
             pass
         if not NUMBA.config.CACHE_DIR:
             NUMBA.config.CACHE_DIR = str(FALLBACK_CACHE_DIR)
             try:
-                return cast(F, NUMBA.njit(cache=True, parallel=parallel, **OPTIONS)(func))
+                return cast(F, NUMBA.njit(cache=True, **options)(func))
             except RuntimeError:
                 pass
         _CACHE_STATE['cache'] = False
@@ -118,4 +131,4 @@ def _decorate(func: F, parallel: bool) -> F:
                       f'{func.__module__}, the user cache, {NUMBA.config.CACHE_DIR}): the '
                       'model kernel is compiled anew in every process', RuntimeWarning,
                       stacklevel=3)
-    return cast(F, NUMBA.njit(cache=False, parallel=parallel, **OPTIONS)(func))
+    return cast(F, NUMBA.njit(cache=False, **options)(func))
