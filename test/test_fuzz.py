@@ -132,26 +132,40 @@ COMMAND = st.tuples(st.floats(0.0, 60.0),
                     st.one_of(st.none(), st.floats(-1.0, 1.0)))
 
 
+FUZZED_OPTIONS = ('water_formula', 'gz_curve', 'turning_force', 'heel_coupling',
+                  'rudder_inflow', 'xa_centripetal_terms')
+OPTION_SETS = tuple(dict(zip(FUZZED_OPTIONS, values)) for values in (
+    ('eq16', 'smooth', 'lift', 'clip', False, False),  # the paper's
+    ('eq15', 'linear', 'steady', 'linear', True, False),
+    ('box', 'smooth', 'full', 'cap', True, True),
+    ('eq16', 'linear', 'full', 'linear', False, True),
+    ('eq15', 'smooth', 'lift', 'cap', False, True),
+    ('box', 'linear', 'steady', 'clip', True, False)))
+"""The option sets the fuzzed runs draw from: each choice of each option in two or three
+of them (``test_every_option_finite`` has each alone).  A fixed few, because each option
+set is a compiled kernel of its own (about 10 CPU-s to compile): 216 combinations drawn
+at random compiled for four minutes a run of the suite."""
+
+
+def test_the_fuzzed_option_sets_have_every_choice():
+    """Every choice of each fuzzed option is in the pool, at least twice."""
+    for option in FUZZED_OPTIONS:
+        drawn = [options[option] for options in OPTION_SETS]
+        expected = CHOICES.get(option, (False, True))
+        assert sorted(set(drawn), key=str) == sorted(expected, key=str)
+        assert min(drawn.count(choice) for choice in expected) >= 2
+
+
 @settings(max_examples=30, deadline=None)
-@given(name=st.sampled_from(SCENARIOS),
-       water_formula=st.sampled_from(CHOICES['water_formula']),
-       gz_curve=st.sampled_from(CHOICES['gz_curve']),
-       turning_force=st.sampled_from(CHOICES['turning_force']),
-       heel_coupling=st.sampled_from(CHOICES['heel_coupling']),
-       rudder_inflow=st.booleans(),
-       xa_terms=st.booleans(),
+@given(name=st.sampled_from(SCENARIOS), options=st.sampled_from(OPTION_SETS),
        g_g_m=st.floats(-3.0, 3.0),
        integrator_dt=st.one_of(st.tuples(st.just('rk4'), st.floats(0.01, 0.5)),
                                st.tuples(st.just('pade'), st.floats(0.05, 0.5))),
        commands=st.lists(COMMAND, max_size=4))
-def test_fuzzed_runs_finite(name, water_formula, gz_curve, turning_force, heel_coupling,
-                            rudder_inflow, xa_terms, g_g_m, integrator_dt, commands):
+def test_fuzzed_runs_finite(name, options, g_g_m, integrator_dt, commands):
     """Fuzzed scenario, options, dt and mid-run helm/throttle stay finite and bounded."""
     integrator, dt_s = integrator_dt
-    scenario = with_options(load_scenario(name), water_formula=water_formula,
-                            gz_curve=gz_curve, turning_force=turning_force,
-                            heel_coupling=heel_coupling, rudder_inflow=rudder_inflow,
-                            xa_centripetal_terms=xa_terms, g_g_m=g_g_m)
+    scenario = with_options(load_scenario(name), g_g_m=g_g_m, **options)
     run_checked(scenario, dt_s, integrator, commands)
 
 
