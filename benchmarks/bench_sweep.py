@@ -394,7 +394,7 @@ from concurrent.futures import ProcessPoolExecutor
 import json, multiprocessing, os
 from pathlib import Path
 from herald_sim.sweep.chunk_task import follow_parent, load_kernel
-from herald_sim.sweep.runner import PRELOAD, WORKER_START
+from herald_sim.sweep.worker_server import PRELOAD, WORKER_START
 
 
 def cpu_s(pid):

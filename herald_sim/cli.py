@@ -24,6 +24,7 @@ from herald_sim.interface.exit_codes import ExitCode, stopped_by
 from herald_sim.interface.topics import COMPRESSIONS
 from herald_sim.model.integrators import (
     DEFAULT_INTEGRATOR, DEFAULT_STEP_S, INTEGRATORS, integrators_text, MAX_STEP_S, MIN_STEP_S)
+from herald_sim.sweep.files import RESULTS_NAME
 
 PAPER_RUNS = tuple(f'run{i:02d}' for i in range(1, 13))
 DESCRIPTION = """\
@@ -473,6 +474,10 @@ def _command_sweep(args: argparse.Namespace) -> int:
     if args.dask is None:
         spec.check_size(args.workers or os.cpu_count() or 1, args.yes)
     out = args.out if args.out is not None else Path('out') / 'sweeps' / spec.name
+    if (args.dask is None and (args.workers or os.cpu_count() or 1) > 1
+            and not (out / RESULTS_NAME).is_file()):
+        # The workers' fork server loads the kernel while the runner is imported.
+        _module('herald_sim.sweep.worker_server', 'herald-sim sweep').worker_context()
     runner = _module('herald_sim.sweep.runner', 'herald-sim sweep')
     _module('matplotlib', 'herald-sim sweep')
     from concurrent.futures.process import BrokenProcessPool

@@ -29,7 +29,6 @@ from importlib import metadata
 import json
 import logging
 import math
-import multiprocessing
 import os
 from pathlib import Path
 import platform
@@ -47,6 +46,7 @@ from herald_sim.sweep.chunk_task import (
     FIGURE_COLUMNS, follow_parent, plan_of, run_chunk, SUMMARY, SweepPlan)
 from herald_sim.sweep.files import CHUNKS_DIR, REPORT_NAME, RESULTS_NAME, STATE_NAME, SWEEP_NAME
 from herald_sim.sweep.spec import SweepSpec
+from herald_sim.sweep.worker_server import worker_context
 import pyarrow as pa
 import pyarrow.parquet as pq
 
@@ -68,12 +68,6 @@ DASK_CONNECT_TIMEOUT_S = 5.0
 """How long to try to reach a Dask scheduler given by its address."""
 PLAIN_PROGRESS_S = 10.0
 """Seconds between progress lines when stderr is not a terminal."""
-WORKER_START = 'forkserver'
-"""How worker processes start: forked from a server that preloaded the kernel (not
-``fork``: numba's OpenMP layer; not ``spawn``: each worker would import everything)."""
-PRELOAD = ['__main__', 'herald_sim.sweep.preload']
-"""What the fork server imports once: the main module (as multiprocessing does by
-default: a worker then skips importing it again) and the kernel (``preload``)."""
 
 
 class Interrupted(KeyboardInterrupt):
@@ -232,11 +226,8 @@ class LocalBackend:
         self.workers = workers
         self.description = {'kind': 'processes' if workers > 1 else 'in-process',
                             'workers': workers}
-        self._context = multiprocessing.get_context(WORKER_START)
-        if workers > 1:  # the server loads the kernel while this process gets ready
-            self._context.set_forkserver_preload(PRELOAD)
-            from multiprocessing import forkserver
-            forkserver.ensure_running()
+        # The fork server loads the kernel while this process gets ready (worker_server).
+        self._context = worker_context() if workers > 1 else None
 
     def run(self, plan: SweepPlan, ranges: List[Tuple[int, int]], done: Done) -> None:
         """Run the chunks; call ``done(start, stop, columns)`` as each finishes."""
