@@ -196,6 +196,7 @@ print(own.count('call '))
 """
 
 
+@pytest.mark.slow
 def test_the_run_loop_calls_none_of_the_inlined_functions(tmp_path):
     """
     The compiled run loop (``run_case``, compiled afresh) calls none of ``INLINED``.
