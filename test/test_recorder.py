@@ -40,6 +40,11 @@ pytestmark = pytest.mark.slow
 
 TICK_NS = 20_000_000
 NS = 10**9
+JOIN_BOUND_NS = 10 * NS
+"""Sim time (5 s of wall time at 2x) within which each topic of a recorder that joined a
+running simulator begins after its first clock: the simulator's writers match a new
+reader each in their own time (beside two other CI runs and two busy loops /odom began
+1.04 s of sim time after /clock)."""
 DIAGNOSTICS = '/' + STATUS_TOPIC.lstrip('/')
 EXIT_TIMEOUT_S = 20.0
 NODE_START_TIMEOUT_S = 90.0
@@ -438,8 +443,8 @@ def test_sigkilled_recorder_loses_at_most_the_last_second(nodes, probe, tmp_path
             else:
                 stamps = {stamp_ns(msg.header.stamp) for _, msg in messages[topic]}
             # Joining a running simulator, each topic begins when its subscription
-            # matched: within a second of the first clock written.
-            assert min(stamps) <= written[0] + NS
+            # matched (JOIN_BOUND_NS).
+            assert min(stamps) <= written[0] + JOIN_BOUND_NS
             expected = range(max(written[0], min(stamps)), guard_ns + 1, TICK_NS)
             assert len(expected) > 25
             assert len(stamps.intersection(expected)) >= 0.99 * len(expected), \
