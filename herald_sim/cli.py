@@ -471,11 +471,11 @@ def _command_sweep(args: argparse.Namespace) -> int:
         raise ConfigError(name[:80], '(study)', 'neither a sweep file nor a study in '
                           'config/sweeps; the studies: ' + (', '.join(studies) or 'none'))
     spec = spec_module.load_sweep(args.sweep_file)  # before anything heavy is imported
+    workers = args.workers or os.cpu_count() or 1
     if args.dask is None:
-        spec.check_size(args.workers or os.cpu_count() or 1, args.yes)
+        spec.check_size(workers, args.yes)
     out = args.out if args.out is not None else Path('out') / 'sweeps' / spec.name
-    if (args.dask is None and (args.workers or os.cpu_count() or 1) > 1
-            and not (out / RESULTS_NAME).is_file()):
+    if args.dask is None and workers > 1 and not (out / RESULTS_NAME).is_file():
         # The workers' fork server loads the kernel while the runner is imported.
         _module('herald_sim.sweep.worker_server', 'herald-sim sweep').worker_context()
     runner = _module('herald_sim.sweep.runner', 'herald-sim sweep')

@@ -10,9 +10,10 @@ reference counting of the arrays the right-hand side is given);
 ``compiled_parallel`` adds ``parallel=True`` for loops over ``prange``;
 ``compiled(func, inline=True)`` adds numba's ``forceinline`` (``INLINE_OPTIONS``), for the
 functions of the per-step path: LLVM then inlines them into their callers, so that the
-status a numba function returns (an exception could be raised) is known to be 0 and
-the reference counts of the arrays a call passes on are not taken and dropped on every
-step (a quarter of a step's time, measured with ``perf`` in the compiled code).
+status a numba function returns (an exception could be raised) is known to be 0, and
+most of the reference counts of the arrays a call passes on, taken and dropped on every
+step, are pruned (they were a quarter of a step's time, measured with ``perf`` in the
+compiled code; about 9 of some 20 pairs a step remain).
 
 The cache.  numba writes it beside the module (``__pycache__``), else under the user's
 cache directory, else, unless ``NUMBA_CACHE_DIR`` is set, fails to decorate the function
